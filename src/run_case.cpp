@@ -86,16 +86,10 @@ json reactions_json(const Reactions& R)
 json analytic_summary(const json& a)
 {
   const json& cp = a["critical_point"];
-  // Jenike's flow pattern: mass flow only below the plane mass-flow limit;
-  // beyond it his arching criterion for mass-flow hoppers does not apply.
-  const json& limit = a["mass_flow_limit_deg"]["plane"];
-  const double alpha = a["geometry"]["half_angle_deg"];
-  const std::string pattern = limit.is_number()
-                                  ? (alpha < limit.get<double>() ? "mass flow" : "funnel flow")
-                                  : "unknown (outside the charted range)";
   json out = {{"flow_factor", a["radial_field"]["ff"]},
               {"mass_flow_limit_deg", a["mass_flow_limit_deg"]},
-              {"flow_pattern", pattern},
+              {"flow_pattern", a["flow_pattern"]["pattern"]},
+              {"flow_pattern_why", a["flow_pattern"]["why"]},
               {"note", "Jenike (plane flow) from the shear-tester flow function; "
                        "hopper analytic <case> --out <dir> gives the full report"}};
   for (const char* fit : {"with_intercept", "through_origin"})

@@ -115,6 +115,35 @@ nlohmann::json analytic_report(const AnalyticInputs& in) {
         radial_field_limit_deg(ChannelShape::conical, in.delta_deg, in.phi_w_deg);
   }
 
+  // Jenike's flow pattern: mass flow below the mass-flow limit of the case's
+  // channel shape; beyond it his arching criterion (below) does not apply.
+  {
+    nlohmann::json limit;
+    std::string criterion;
+    if (in.shape == ChannelShape::plane) {
+      limit = plane_limit;
+      criterion = "plane-flow chart boundary (Jenike 1964; Schulze 2008 Fig. 10.7)";
+    } else if (in.existence_limits) {
+      limit = r["mass_flow_limit_deg"]["conical_radial_field"];
+      criterion = "existence of the conical radial stress field";
+    } else {
+      limit = r["mass_flow_limit_deg"]["conical_closed_form"];
+      criterion = "closed form of the conical limit (Enstad 1975)";
+    }
+    std::string pattern = "unknown (outside the charted range)";
+    if (limit.is_number())
+      pattern = alpha < limit.get<double>() ? "mass flow" : "funnel flow";
+    std::ostringstream why;
+    why << std::setprecision(4);
+    if (limit.is_number())
+      why << "half angle " << alpha << " deg " << (alpha < limit.get<double>() ? "<" : ">=")
+          << " mass-flow limit " << limit.get<double>() << " deg";
+    else
+      why << "no mass-flow limit for delta " << in.delta_deg << ", phi_w " << in.phi_w_deg << " deg";
+    r["flow_pattern"] = {{"pattern", pattern}, {"limit_deg", limit}, {"criterion", criterion},
+                         {"why", why.str()}};
+  }
+
   // Critical point with each flow-function fit.
   if (sol.exists) {
     r["critical_point"] = {
@@ -182,7 +211,12 @@ std::string format_report(const nlohmann::json& r) {
       << ml.at("plane_radial_field_existence").get<double>() << " deg\n";
   else
     o << ", conical " << ml.at("conical_closed_form").get<double>() << " deg (closed form)\n";
+  const auto& fp = r.at("flow_pattern");
+  o << "  flow pattern: " << fp.at("pattern").get<std::string>() << " ("
+    << fp.at("why").get<std::string>() << ")\n";
   const auto& cps = r.at("critical_point");
+  if (fp.at("pattern").get<std::string>() != "mass flow")
+    o << "  (Jenike's arching criterion below assumes mass flow: a reference only here)\n";
   for (const char* k : {"with_intercept", "through_origin"}) {
     if (!cps.contains(k)) continue;
     const auto& cp = cps.at(k);

@@ -54,6 +54,24 @@ TEST(AnalyticReport, Case1Consistent) {
   }
 }
 
+// Case 1 (half angle 44.4 deg, delta 50): mass flow with phi_w = 10 (limit
+// 46.8 deg), funnel flow with phi_w = 20 (limit 33.7 deg); a cone of the
+// same angle is past its limit (37.9 deg) even at phi_w = 10.
+TEST(AnalyticReport, FlowPatternFromTheMassFlowLimit) {
+  const auto r10 = analytic_report(case1(10));
+  EXPECT_EQ(r10["flow_pattern"]["pattern"], "mass flow") << r10["flow_pattern"].dump();
+  EXPECT_NEAR(r10["flow_pattern"]["limit_deg"].get<double>(), 46.8, 1e-9);
+  const auto r20 = analytic_report(case1(20));
+  EXPECT_EQ(r20["flow_pattern"]["pattern"], "funnel flow") << r20["flow_pattern"].dump();
+  EXPECT_NE(format_report(r20).find("assumes mass flow"), std::string::npos);
+  auto cone = case1(10);
+  cone.shape = ChannelShape::conical;
+  const auto rc = analytic_report(cone);
+  EXPECT_EQ(rc["flow_pattern"]["pattern"], "funnel flow") << rc["flow_pattern"].dump();
+  EXPECT_NEAR(rc["flow_pattern"]["limit_deg"].get<double>(),
+              radial_field_limit_deg(ChannelShape::conical, 50, 10), 1e-9);
+}
+
 TEST(AnalyticReport, InvalidGeometryThrows) {
   auto in = case1(10);
   in.outlet_width = 0.6;

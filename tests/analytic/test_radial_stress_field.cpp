@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <vector>
 #include <stdexcept>
 
 #include "analytic/radial_stress_field.h"
@@ -249,4 +250,84 @@ TEST(RadialStressFieldPublished, PlaneBoundaryDomain) {
   EXPECT_THROW(plane_mass_flow_limit_deg(70, 10), std::domain_error);
   EXPECT_THROW(plane_mass_flow_limit_deg(50, 35), std::domain_error);
   EXPECT_THROW(plane_mass_flow_limit_deg(40, 45), std::invalid_argument);
+}
+
+// Jenike's flow factor charts, as redrawn in D. Schulze, Powders and Bulk
+// Solids (Springer 2008), ch. 10: wedge-shaped hoppers Figs. 10.41 (phi_e 40),
+// 10.43 (50), 10.45 (60); conical hoppers Figs. 10.33 (40), 10.35 (50),
+// 10.37 (60). Digitized from the copies in github.com/tli2025/silo_design
+// (assets/fig_10_*.png): where a horizontal line phi_x = const crosses the
+// labelled ff contour, Theta read to the pixel on the grid-calibrated image
+// (1 px = 0.067 deg); points near labels and at contour tips left out.
+// Reading error: ~0.3 deg in Theta, and the contours are steep near
+// Theta = 0 (ff = 3 moves by ~0.1 per deg), so each point is allowed 5 % and
+// the set as a whole 2 % rms. Observed: plane max 3.5 %, rms 1.2 %; conical
+// max 4.2 %, rms 1.3 %.
+struct ChartPoint { double delta, phi_w, theta, ff; };
+
+void expect_matches_chart(ChannelShape shape, const std::vector<ChartPoint>& pts) {
+  double sum_sq = 0;
+  for (const auto& p : pts) {
+    const double ff = flow_factor(shape, p.delta, p.phi_w, p.theta);
+    EXPECT_NEAR(ff / p.ff, 1.0, 0.05) << to_string(shape) << " delta " << p.delta << " phi_w "
+                                      << p.phi_w << " theta " << p.theta << ": solver " << ff
+                                      << ", chart " << p.ff;
+    sum_sq += (ff / p.ff - 1) * (ff / p.ff - 1);
+  }
+  EXPECT_LT(std::sqrt(sum_sq / pts.size()), 0.02) << to_string(shape);
+}
+
+TEST(RadialStressFieldPublished, PlaneFlowFactorChartsSchulzeFigs10_41_43_45) {
+  expect_matches_chart(ChannelShape::plane, {
+      // delta 40 (Fig. 10.41)
+      {40, 7, 6.1, 3.0}, {40, 7, 11.0, 2.5}, {40, 7, 17.4, 2.0}, {40, 7, 22.1, 1.8},
+      {40, 7, 29.7, 1.6}, {40, 12, 7.4, 2.0}, {40, 12, 12.1, 1.8}, {40, 12, 19.1, 1.6},
+      {40, 17, 8.1, 1.6}, {40, 22, 10.8, 1.4},
+      // delta 50 (Fig. 10.43)
+      {50, 7, 4.5, 3.0}, {50, 7, 7.5, 2.5}, {50, 7, 12.1, 2.0}, {50, 7, 15.4, 1.8},
+      {50, 7, 19.1, 1.6}, {50, 7, 26.9, 1.4}, {50, 7, 32.7, 1.3}, {50, 12, 4.6, 2.0},
+      {50, 12, 7.7, 1.8}, {50, 12, 11.7, 1.6}, {50, 12, 19.1, 1.4}, {50, 12, 24.7, 1.3},
+      {50, 17, 4.1, 1.6}, {50, 17, 11.2, 1.4}, {50, 17, 16.7, 1.3}, {50, 17, 30.9, 1.2},
+      {50, 22, 8.0, 1.3}, {50, 22, 17.4, 1.2}, {50, 27, 6.8, 1.2},
+      // delta 60 (Fig. 10.45)
+      {60, 7, 3.7, 3.0}, {60, 7, 6.4, 2.5}, {60, 7, 10.6, 2.0}, {60, 7, 13.1, 1.8},
+      {60, 7, 16.3, 1.6}, {60, 7, 21.1, 1.4}, {60, 7, 24.7, 1.3}, {60, 7, 30.3, 1.2},
+      {60, 12, 4.3, 2.0}, {60, 12, 6.9, 1.8}, {60, 12, 10.3, 1.6}, {60, 12, 14.6, 1.4},
+      {60, 12, 18.4, 1.3}, {60, 12, 23.5, 1.2}, {60, 17, 3.9, 1.6}, {60, 17, 8.3, 1.4},
+      {60, 17, 12.0, 1.3}, {60, 17, 16.8, 1.2}, {60, 22, 5.5, 1.3}, {60, 22, 10.3, 1.2},
+      {60, 22, 26.8, 1.1}, {60, 27, 3.4, 1.2}, {60, 27, 15.4, 1.1}});
+}
+
+TEST(RadialStressFieldPublished, ConicalFlowFactorChartsSchulzeFigs10_33_35_37) {
+  expect_matches_chart(ChannelShape::conical, {
+      // delta 40 (Fig. 10.33)
+      {40, 7, 5.6, 3.0}, {40, 7, 9.5, 2.5}, {40, 7, 16.4, 2.0}, {40, 7, 21.2, 1.8},
+      {40, 7, 28.4, 1.6}, {40, 12, 6.8, 2.0}, {40, 12, 11.7, 1.8}, {40, 12, 18.9, 1.6},
+      {40, 17, 8.1, 1.6}, {40, 17, 28.9, 1.5},
+      // delta 50 (Fig. 10.35)
+      {50, 7, 4.3, 3.0}, {50, 7, 7.5, 2.5}, {50, 7, 12.4, 2.0}, {50, 7, 15.5, 1.8},
+      {50, 7, 20.7, 1.6}, {50, 12, 4.7, 2.0}, {50, 12, 8.0, 1.8}, {50, 12, 12.9, 1.6},
+      {50, 12, 21.9, 1.4}, {50, 17, 4.5, 1.6}, {50, 22, 3.3, 1.4},
+      // delta 60 (Fig. 10.37)
+      {60, 7, 3.2, 3.0}, {60, 7, 6.0, 2.5}, {60, 7, 10.7, 2.0}, {60, 7, 13.5, 1.8},
+      {60, 7, 17.4, 1.6}, {60, 7, 23.5, 1.4}, {60, 12, 4.0, 2.0}, {60, 12, 6.9, 1.8},
+      {60, 12, 10.8, 1.6}, {60, 12, 16.8, 1.4}, {60, 12, 22.9, 1.3}, {60, 12, 32.1, 1.3},
+      {60, 17, 3.9, 1.6}, {60, 17, 9.5, 1.4}, {60, 22, 1.9, 1.4}, {60, 22, 6.1, 1.3}});
+}
+
+// The mass-flow boundary is also drawn (dashed) in the plane ff charts of
+// Figs. 10.41/10.43/10.45, independently of Fig. 10.7 from which the table in
+// plane_mass_flow_limit_deg was read. Those dashed lines are straight:
+//   delta 50: (Theta 0, phi_x 45) to (60, 0); delta 60: (0, 47) to (57, 0);
+//   delta 40: (10, 37) to (60, 3) (flat at 37 for Theta < 10).
+// Table and lines must agree to the reading accuracy (~1 deg).
+TEST(RadialStressFieldPublished, PlaneBoundaryAgreesWithFlowFactorCharts) {
+  auto line = [](double t0, double p0, double t1, double p1, double phi) {
+    return t0 + (t1 - t0) * (phi - p0) / (p1 - p0);
+  };
+  for (double phi : {10.0, 15.0, 20.0, 25.0, 30.0}) {
+    EXPECT_NEAR(plane_mass_flow_limit_deg(50, phi), line(0, 45, 60, 0, phi), 1.0) << phi;
+    EXPECT_NEAR(plane_mass_flow_limit_deg(60, phi), line(0, 47, 57, 0, phi), 1.0) << phi;
+    EXPECT_NEAR(plane_mass_flow_limit_deg(40, phi), line(10, 37, 60, 3, phi), 1.0) << phi;
+  }
 }

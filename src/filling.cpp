@@ -2,6 +2,7 @@
 #include "powder_laws.h"
 
 #include <dolfinx/common/Timer.h>
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <chrono>
@@ -10,6 +11,21 @@
 
 namespace hopper
 {
+namespace
+{
+/// What the wall parameters suggest when a filling step fails.
+std::string wall_hint(const Case& c)
+{
+  if (c.walls.condition == WallCondition::fixed)
+    return "";
+  if (c.walls.theta == 1 and c.walls.gamma0 < 10)
+    return " (symmetric Nitsche, nitsche_theta = 1, is stable only for nitsche_gamma0 large "
+           "enough: with " + fmt::format("{:g}", c.walls.gamma0)
+           + " use >= 10, or nitsche_theta = -1, which is stable for any gamma0)";
+  return "";
+}
+} // namespace
+
 
 std::vector<int> layer_of_cells(const HopperModel& model, int layers)
 {
@@ -121,13 +137,23 @@ fill_hopper(HopperModel& model, LinearSolver& solver, const Case& c,
                                 {"reason", r.message}};
         throw SolveError("filling layer " + std::to_string(k + 1) + " of "
                              + std::to_string(f.layers) + ", fixed-point iteration "
-                             + std::to_string(it) + ": " + r.message,
+                             + std::to_string(it) + ": " + r.message + wall_hint(c),
                          where);
       }
       // Reactions of the state just solved (before its properties move on).
       rec.reactions = model.reactions();
       model.update_stress();
       const PropertyUpdate u = laws.update_properties(f.aitken and !f.lagged, f.tolerance);
+      if (u.non_finite > 0)
+      {
+        const std::string why = "the material laws gave a non-finite density or modulus in "
+                                + std::to_string(u.non_finite) + " cells";
+        throw SolveError("filling layer " + std::to_string(k + 1) + " of "
+                             + std::to_string(f.layers) + ", fixed-point iteration "
+                             + std::to_string(it) + ": " + why,
+                         {{"stage", "filling"}, {"layer", k + 1}, {"layers", f.layers},
+                          {"fixed_point_iteration", it}, {"reason", why}});
+      }
       rec.fixed_point_iterations = it;
       rec.property_change = u.change;
       rec.clamped_cells = u.clamped;

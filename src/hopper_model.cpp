@@ -280,7 +280,39 @@ void HopperModel::rebuild()
 NewtonReport HopperModel::solve(LinearSolver& solver,
                                 const NewtonSettings& settings)
 {
-  return _problem->solve(solver, settings);
+  auto u = _u->x()->mutable_array();
+  const std::vector<T> u_start(u.begin(), u.end());
+  NewtonReport report = _problem->solve(solver, settings);
+  const double mu = _constants.at("mu")->value[0];
+  if (report.converged or !report.iteration_limit or mu == 0.0)
+    return report;
+
+  // Semismooth Newton on Coulomb friction can cycle between stick and slip
+  // states of wall facets when mu is large (mu = 2: a period-5 cycle at
+  // ||F|| ~ 5e-3 ||F(0)||). Fallback: friction continuation, mu reached in
+  // steps from a quarter of it, each step starting from the previous one
+  // (the first from where the failed solve started).
+  std::copy(u_start.begin(), u_start.end(), u.begin());
+  constexpr int steps = 4;
+  NewtonReport ramp;
+  for (int k = 1; k <= steps; ++k)
+  {
+    _constants.at("mu")->value[0] = mu * k / steps;
+    ramp = _problem->solve(solver, settings);
+    if (!ramp.converged)
+      break;
+  }
+  _constants.at("mu")->value[0] = mu;
+  if (ramp.converged)
+  {
+    ramp.message = "converged by friction continuation after: " + report.message;
+    ramp.iterations += report.iterations;
+    return ramp;
+  }
+  std::copy(u_start.begin(), u_start.end(), u.begin());
+  report.message += "; friction continuation (mu in " + std::to_string(steps)
+                    + " steps) failed too: " + ramp.message;
+  return report;
 }
 
 Reactions HopperModel::reactions()

@@ -95,6 +95,11 @@ void LinearSolver::solve(Mat A, Vec x, Vec b)
 
 namespace
 {
+/// Relative size of a Newton correction below which u is at round-off.
+constexpr double kStepTolerance = 1e-12;
+/// ... accepted only if the residual is this small relative to ||F(0)||.
+constexpr double kRoundoffResidual = 1e-6;
+
 /// A Vec that wraps memory written behind PETSc's back must be told, or it
 /// returns cached norms (VecRestoreArray bumps its state).
 void mark_modified(Vec v)
@@ -207,6 +212,7 @@ NewtonReport NonlinearProblem::solve(LinearSolver& solver,
     if (!std::isfinite(norm))
     {
       report.message = "residual is not finite (NaN or Inf)";
+      report.non_finite = true;
       return report;
     }
     if (norm <= tol)
@@ -216,6 +222,7 @@ NewtonReport NonlinearProblem::solve(LinearSolver& solver,
     }
     if (report.iterations >= settings.max_iterations)
     {
+      report.iteration_limit = true;
       report.message = "no convergence in "
                        + std::to_string(settings.max_iterations)
                        + " Newton iterations";
@@ -233,6 +240,20 @@ NewtonReport NonlinearProblem::solve(LinearSolver& solver,
     }
     ++report.iterations;
     _du.scatter_fwd();
+
+    // Converged to round-off: the full Newton correction no longer changes
+    // u. With a stiff wall (gamma0 >~ 1e5) the residual has a floor of
+    // ~eps gamma |u| above rtol ||F(0)||, and would stall there for ever.
+    // (Only near convergence: a stuck iteration far from it is a failure.)
+    const double du_norm = dl::la::norm(_du), u_norm = dl::la::norm(u);
+    if (du_norm <= kStepTolerance * u_norm and norm <= kRoundoffResidual * report.reference_norm)
+    {
+      report.converged = true;
+      report.message = "converged to round-off (Newton correction "
+                       + std::to_string(du_norm / u_norm) + " of |u|; residual "
+                       + std::to_string(norm / report.reference_norm) + " of ||F(0)||)";
+      return report;
+    }
 
 
     // Backtracking: accept the first step that lowers ||F||, else the best.

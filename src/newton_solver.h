@@ -60,6 +60,8 @@ struct NewtonReport
   std::vector<double> residuals;    // ||F|| before each solve, and the last
   double reference_norm = 0;        // max(||F(0)||, ||F(u_start)||)
   std::string message;              // why it stopped, if not converged
+  bool non_finite = false;          // stopped on a NaN/Inf residual: never physics
+  bool iteration_limit = false;     // stopped at max_iterations (e.g. cycling)
 };
 
 /// F(u; v) = 0 with Dirichlet conditions. The Jacobian's sparsity follows

@@ -1,5 +1,6 @@
 #include "opening.h"
 #include "failure.h"
+#include "filling.h" // SolveError
 
 #include <dolfinx/common/Timer.h>
 #include <dolfinx/fem/utils.h>
@@ -41,6 +42,14 @@ OpeningResult open_outlet(HopperModel& model, LinearSolver& solver, const Case& 
     rec.active_cells = model.num_active_cells_global();
     const NewtonReport r = model.solve(solver, newton);
     rec.newton_iterations = r.iterations;
+    if (!r.converged and r.non_finite)
+    {
+      // A NaN is a numerical failure, never the "no equilibrium" outcome.
+      throw SolveError("opening, cascade step " + std::to_string(step) + ": " + r.message,
+                       {{"stage", "opening"}, {"cascade_step", step},
+                        {"newton_iterations", r.iterations}, {"residuals", r.residuals},
+                        {"reference_norm", r.reference_norm}, {"reason", r.message}});
+    }
     if (!r.converged)
     {
       // No static state of what is left: it flows (MODEL.md 7). Not a

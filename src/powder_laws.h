@@ -19,6 +19,7 @@ struct PropertyUpdate
   double change = 0;      // max over active cells of |ln target - ln current|
   double relaxation = 1;  // the factor applied to that change
   std::int64_t clamped = 0; // cells whose anisotropy was clamped
+  std::int64_t non_finite = 0; // cells whose law gave NaN/Inf (nothing updated then)
 };
 
 class PowderLaws

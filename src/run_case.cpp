@@ -330,7 +330,21 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
                        .count());
     };
-    const OpeningResult opened = open_outlet(model, solver, c, graph, on_cascade);
+    OpeningResult opened;
+    try
+    {
+      opened = open_outlet(model, solver, c, graph, on_cascade);
+    }
+    catch (const SolveError& e)
+    {
+      summary["opening"] = {{"steps", cascade}};
+      summary["error"] = e.what();
+      summary["failed_at"] = e.where;
+      summary["timings"] = timing_table(comm);
+      write_json(comm, summary, results.path() / "summary.json");
+      throw std::runtime_error(std::string(e.what()) + "; the filled state and the completed "
+                               "cascade steps are in " + results.path().string());
+    }
     summary["opening"] = {{"cascade", c.opening.region ? "region" : "front"},
                           {"unloading_factor", c.opening.unloading_factor},
                           {"clip_tension", c.opening.clip_tension},

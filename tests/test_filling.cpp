@@ -131,3 +131,62 @@ TEST(Filling, HistoryIsARunningMaximumAndGivesTheCohesion)
   // Weight of powder above the bottom is a few kPa: the history saw it.
   EXPECT_GT(max_hist, 2000.0);
 }
+
+// A NaN anywhere in the solve path is a numerical failure that must be seen:
+// std::max would drop it from the fixed-point change, so the law update
+// counts non-finite cells (and updates nothing), and Newton flags a non-finite residual (the
+// opening then reports an error, not the "no equilibrium" outcome).
+TEST(Filling, NaNInStressOrPropertiesIsDetected)
+{
+  Case c = filling_case(1, false);
+  Filled f = fill(c);
+  PowderLaws laws(*f.model, c.material, c.filling);
+  f.model->update_stress();
+  // (A NaN stress would be floored away by the laws' max(); a NaN property,
+  // e.g. from a law edited in UFL, is what reaches the update.)
+  const double rho_before = f.model->rho()->x()->array()[1];
+  f.model->rho()->x()->mutable_array()[0] = std::nan("");
+  const PropertyUpdate u = laws.update_properties(true, c.filling.tolerance);
+  int ranks = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  EXPECT_EQ(u.non_finite, ranks) << "a NaN property must be counted (one per rank)";
+  EXPECT_EQ(f.model->rho()->x()->array()[1], rho_before) << "nothing is updated then";
+
+  f.model->Ex()->x()->mutable_array()[0] = std::nan("");
+  LinearSolver solver(MPI_COMM_WORLD, "fill_", test::direct_solver_options());
+  const NewtonReport r = f.model->solve(solver, {1e-10, 5});
+  EXPECT_FALSE(r.converged);
+  EXPECT_TRUE(r.non_finite) << r.message;
+}
+
+// Stress-test extremes that once failed (bench/stability.py): a very stiff
+// Nitsche wall stalls at a round-off floor of the residual (accepted when the
+// Newton correction is at round-off of u), and mu = 2 makes semismooth Newton
+// cycle between stick and slip (cured by friction continuation). Both must
+// fill and balance the weight.
+TEST(Filling, StiffWallConvergesToRoundOff)
+{
+  Case c = filling_case(2, false);
+  c.solver.newton_rtol = 1e-9;
+  c.walls.gamma0 = 1e6;
+  const Filled f = fill(c);
+  for (const LayerRecord& r : f.records)
+    EXPECT_LT(r.reactions.vertical_imbalance(), 1e-6) << "layer " << r.layer;
+}
+
+// (The stability sweep's mesh, 20 mm, one layer: direct Newton cycles at
+// ||F|| ~ 5e-3 ||F(0)||. On the 40 mm test mesh with two layers continuation
+// does not help either: the last step, mu 1.5 -> 2, cycles the same way; an
+// open problem, see the issue notes.)
+TEST(Filling, HighFrictionConvergesByContinuation)
+{
+  Case c = filling_case(1, false);
+  c.mesh.size_bulk = 0.02;
+  c.mesh.size_outlet = 0.005;
+  c.mesh.size_transition = 0.005;
+  c.solver.newton_rtol = 1e-9;
+  c.walls.friction_angle = 63.43; // mu = 2
+  const Filled f = fill(c);
+  for (const LayerRecord& r : f.records)
+    EXPECT_LT(r.reactions.vertical_imbalance(), 1e-6) << "layer " << r.layer;
+}

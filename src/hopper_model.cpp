@@ -310,6 +310,8 @@ NewtonReport HopperModel::solve(LinearSolver& solver,
     return ramp;
   }
   std::copy(u_start.begin(), u_start.end(), u.begin());
+  if (ramp.non_finite)
+    return ramp; // a NaN is reported as such
   report.message += "; friction continuation (mu in " + std::to_string(steps)
                     + " steps) failed too: " + ramp.message;
   return report;

@@ -236,6 +236,7 @@ NewtonReport NonlinearProblem::solve(LinearSolver& solver,
     catch (const std::runtime_error& e)
     {
       report.message = e.what();
+      report.singular = true;
       return report;
     }
     ++report.iterations;

@@ -62,6 +62,8 @@ struct NewtonReport
   std::string message;              // why it stopped, if not converged
   bool non_finite = false;          // stopped on a NaN/Inf residual: never physics
   bool iteration_limit = false;     // stopped at max_iterations (e.g. cycling)
+  bool singular = false;            // a linear solve failed or was inaccurate:
+                                    // the tangent is (numerically) singular
 };
 
 /// F(u; v) = 0 with Dirichlet conditions. The Jacobian's sparsity follows

@@ -55,7 +55,15 @@ OpeningResult open_outlet(HopperModel& model, LinearSolver& solver, const Case& 
       // No static state of what is left: it flows (MODEL.md 7). Not a
       // solver failure to report, but the outcome, with its evidence.
       result.no_equilibrium = true;
-      result.no_equilibrium_reason = r.message;
+      // A singular tangent is the signature of a body with a free rigid
+      // mode (no wall contact holds it). Newton running out of iterations is
+      // weaker evidence: say so.
+      result.no_equilibrium_reason
+          = r.singular ? "the tangent stiffness of what is left is singular (a rigid-body "
+                         "mode: nothing supports it); " + r.message
+                       : "Newton did not converge and the tangent is not singular: taken as "
+                         "no equilibrium, but this may be a solver failure; " + r.message;
+      result.no_equilibrium_certain = r.singular;
       rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       result.steps.push_back(rec);
       on_step(rec, true);

@@ -33,6 +33,7 @@ struct OpeningResult
   std::vector<CascadeRecord> steps;
   bool no_equilibrium = false;   // a solve found no static state
   std::string no_equilibrium_reason;
+  bool no_equilibrium_certain = true; // false: Newton failed without a singular tangent
   bool step_bound_hit = false;
   nlohmann::json verdict;
 };

@@ -352,7 +352,12 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
                           {"no_equilibrium", opened.no_equilibrium},
                           {"step_bound_hit", opened.step_bound_hit}};
     if (opened.no_equilibrium)
+    {
       summary["opening"]["no_equilibrium_reason"] = opened.no_equilibrium_reason;
+      summary["opening"]["no_equilibrium_certain"] = opened.no_equilibrium_certain;
+      if (!opened.no_equilibrium_certain and root)
+        fmt::print(stderr, "hopper: warning: {}\n", opened.no_equilibrium_reason);
+    }
     summary["verdict"] = opened.verdict;
     if (opened.step_bound_hit and root)
       fmt::print(stderr, "hopper: warning: the cascade hit its bound of {} steps "

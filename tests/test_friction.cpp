@@ -109,6 +109,9 @@ TEST(Friction, BlockOnInclineSlidesJustBelowThreshold)
   HopperModel model(hm, c);
   const NewtonReport r = solve_block(model, beta, 25);
   EXPECT_FALSE(r.converged);
+  // Sliding everywhere leaves the tangential rigid mode free: the tangent is
+  // singular, which is how the opening recognises "no static equilibrium".
+  EXPECT_TRUE(r.singular) << r.message;
 }
 
 namespace

@@ -57,6 +57,7 @@ nlohmann::json to_json(const LayerRecord& r)
           {"property_change", r.property_change},
           {"newton_iterations", r.newton_iterations},
           {"clamped_cells", r.clamped_cells},
+          {"unconverged_cells", r.unconverged_cells},
           {"weight", r.reactions.weight},
           {"vertical_imbalance", r.reactions.vertical_imbalance()},
           {"seconds", r.seconds}};
@@ -157,6 +158,7 @@ fill_hopper(HopperModel& model, LinearSolver& solver, const Case& c,
       rec.fixed_point_iterations = it;
       rec.property_change = u.change;
       rec.clamped_cells = u.clamped;
+      rec.unconverged_cells = u.unconverged;
       if (u.change <= f.tolerance)
       {
         rec.fixed_point_converged = true;

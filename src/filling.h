@@ -29,6 +29,7 @@ struct LayerRecord
   double property_change = 0;        // last max |d ln E|, |d ln rho|
   std::vector<int> newton_iterations; // per equilibrium solve
   std::int64_t clamped_cells = 0;
+  std::int64_t unconverged_cells = 0; // cells still changing by more than the tolerance
   Reactions reactions;
   double seconds = 0;
 };

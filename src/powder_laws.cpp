@@ -66,7 +66,7 @@ PropertyUpdate PowderLaws::update_properties(bool accelerate, double tolerance)
   std::vector<double> r;
   r.reserve(3 * cells.size());
   double change = 0, clamped = 0;
-  std::int64_t non_finite = 0;
+  std::int64_t non_finite = 0, unconverged = 0;
   for (std::int32_t cell : cells)
   {
     const std::int32_t d = dofmap->cell_dofs(cell)[0];
@@ -78,15 +78,19 @@ PropertyUpdate PowderLaws::update_properties(bool accelerate, double tolerance)
       change = std::max(change, std::abs(r.back()));
     }
     non_finite += !finite;
+    unconverged += std::max({std::abs(r[r.size() - 1]), std::abs(r[r.size() - 2]),
+                             std::abs(r[r.size() - 3])})
+                   > tolerance;
     clamped += _clamped->x()->array()[d];
   }
   MPI_Comm comm = _model.mesh()->comm();
   MPI_Allreduce(MPI_IN_PLACE, &change, 1, MPI_DOUBLE, MPI_MAX, comm);
   MPI_Allreduce(MPI_IN_PLACE, &clamped, 1, MPI_DOUBLE, MPI_SUM, comm);
   MPI_Allreduce(MPI_IN_PLACE, &non_finite, 1, MPI_INT64_T, MPI_SUM, comm);
+  MPI_Allreduce(MPI_IN_PLACE, &unconverged, 1, MPI_INT64_T, MPI_SUM, comm);
   // (std::max drops a NaN silently: without this count it would pass.)
   if (non_finite > 0)
-    return {change, 1.0, static_cast<std::int64_t>(clamped), non_finite};
+    return {change, 1.0, static_cast<std::int64_t>(clamped), non_finite, unconverged};
 
   // Aitken (Irons-Tuck): omega_k = -omega_{k-1} r_{k-1}.(r_k - r_{k-1}) / |r_k - r_{k-1}|^2
   double omega = 1.0;
@@ -121,7 +125,7 @@ PropertyUpdate PowderLaws::update_properties(bool accelerate, double tolerance)
   }
   for (auto& f : current)
     f->x()->scatter_fwd();
-  return {change, omega, static_cast<std::int64_t>(clamped), 0};
+  return {change, omega, static_cast<std::int64_t>(clamped), 0, unconverged};
 }
 
 void PowderLaws::update_history()

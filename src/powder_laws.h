@@ -20,6 +20,7 @@ struct PropertyUpdate
   double relaxation = 1;  // the factor applied to that change
   std::int64_t clamped = 0; // cells whose anisotropy was clamped
   std::int64_t non_finite = 0; // cells whose law gave NaN/Inf (nothing updated then)
+  std::int64_t unconverged = 0; // cells whose change exceeds the tolerance
 };
 
 class PowderLaws

@@ -290,13 +290,20 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
   }
   summary["steps"] = steps;
   int unconverged = 0;
+  std::int64_t worst_cells = 0;
   for (const LayerRecord& r : records)
-    unconverged += !r.fixed_point_converged and !c.filling.lagged; // lagged: one update by design
+    if (!r.fixed_point_converged and !c.filling.lagged) // lagged: one update by design
+    {
+      ++unconverged;
+      worst_cells = std::max(worst_cells, r.unconverged_cells);
+    }
   summary["filling"]["layers_not_converged"] = unconverged;
   if (unconverged > 0 and root)
     fmt::print(stderr, "hopper: warning: the material-law fixed point did not reach its "
-                       "tolerance in {} of {} layers ([filling] max_iterations = {})\n",
-               unconverged, c.filling.layers, c.filling.max_iterations);
+                       "tolerance in {} of {} layers ([filling] max_iterations = {}); "
+                       "at most {} of {} cells still changing\n",
+               unconverged, c.filling.layers, c.filling.max_iterations, worst_cells,
+               records.back().active_cells);
 
   // 4. The filled hopper: reactions, property ranges, wall pressures.
   const Reactions& R = records.back().reactions;

@@ -98,7 +98,9 @@ TEST(Filling, FixedPointSatisfiesTheLawsAndLaggedDiffers)
   ASSERT_TRUE(f.model->solve(solver, {1e-10, 50}).converged);
   f.model->update_stress();
   PowderLaws laws(*f.model, c.material, c.filling);
-  EXPECT_LE(laws.update_properties(false, c.filling.tolerance).change, c.filling.tolerance);
+  const PropertyUpdate u = laws.update_properties(false, c.filling.tolerance);
+  EXPECT_LE(u.change, c.filling.tolerance);
+  EXPECT_EQ(u.unconverged, 0);
   // Densities really compacted (far beyond rho0 at the bottom).
   EXPECT_GT(*std::max_element(rho.begin(), rho.end()), 1.15 * c.material.rho0);
 

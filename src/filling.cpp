@@ -27,7 +27,7 @@ std::string wall_hint(const Case& c)
     return fmt::format(" (the wall friction tan(phi_w) = {:.2f} exceeds the powder's own yield "
                        "gradient m = {:.2f}: the powder would shear inside rather than slide on "
                        "the wall, and static Coulomb friction this large is outside the range "
-                       "where a solution is known to exist; walls.condition = \"fixed\" models "
+                       "where a solution is known to exist; [walls] condition = \"fixed\" models "
                        "a wall rougher than the powder)",
                        mu, c.material.m);
   return "";

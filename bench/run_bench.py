@@ -46,13 +46,15 @@ def configurations(quick):
         c.append((f"P1 h={h * 1e3:g}mm", mesh(h), 1, []))
     for h in sizes[:-1]:
         c.append((f"P2 h={h * 1e3:g}mm", mesh(h) + "[model]\ndegree = 2\n", 1, []))
-    for layers in ([1, 165] if not quick else [1]):
+    # (case 1 fills in one layer by default: the P1 h=10mm row)
+    for layers in ([10, 165] if not quick else [10]):
         c.append((f"P1 h=10mm {layers} layers", f"[filling]\nlayers = {layers}\n", 1, []))
     for h in [0.03, 0.02]:
         c.append((f"P2 h={h * 1e3:g}mm 1 layer",
                   mesh(h) + "[model]\ndegree = 2\n[filling]\nlayers = 1\n", 1, []))
     c.append(("P1 h=14mm 1 layer", mesh(0.014) + "[filling]\nlayers = 1\n", 1, []))
-    for tol in [1e-2, 1e-4]:
+    # (case 1's fixed-point tolerance is 1e-2: the P1 h=10mm row)
+    for tol in [1e-3, 1e-4]:
         c.append((f"P1 h=10mm tol={tol:g}", f"[filling]\ntolerance = {tol}\n", 1, []))
     for solver in ["umfpack", "superlu"]:
         c.append((f"P1 h=10mm {solver}", "", 1, ["-hopper_pc_factor_mat_solver_type", solver]))
@@ -66,6 +68,19 @@ def reference(quick):
     h = 0.01 if quick else 0.005
     return (f"reference P2 h={h * 1e3:g}mm tol=1e-4",
             mesh(h) + "[model]\ndegree = 2\n[filling]\ntolerance = 1e-4\n", 1, [])
+
+
+def run_repeated(hopper, repeat, name, edits, ranks, petsc):
+    """The fastest of `repeat` identical runs: on a shared 2-core machine a
+    single run of a few seconds varies by ~25 %."""
+    best = None
+    for _ in range(repeat):
+        r = run(hopper, name, edits, ranks, petsc)
+        if r is None:
+            return None
+        if best is None or r["summary"]["seconds"] < best["summary"]["seconds"]:
+            best = dict(r, summary=dict(r["summary"]))
+    return best
 
 
 def run(hopper, name, edits, ranks, petsc):
@@ -152,6 +167,8 @@ def main():
     ap.add_argument("--quick", action="store_true", help="coarser reference, fewer runs")
     ap.add_argument("--reuse-reference", action="store_true",
                     help="use bench/runs/<reference> from an earlier run if complete")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs per configuration; the fastest counts (default 3)")
     args = ap.parse_args()
     RESULTS.mkdir(parents=True, exist_ok=True)
 
@@ -185,7 +202,7 @@ def main():
     rows = []
     print("configurations:", flush=True)
     for conf in configurations(args.quick):
-        r = run(args.hopper, *conf)
+        r = run_repeated(args.hopper, args.repeat, *conf)
         if r is None:
             rows.append({"name": conf[0], "failed": True})
             continue

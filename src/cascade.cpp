@@ -1,5 +1,9 @@
 #include "cascade.h"
 #include "tags.h"
+#include "gather.h"
+
+#include <dolfinx/common/MPI.h>
+#include <dolfinx/mesh/utils.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,13 +15,6 @@ namespace hopper
 {
 namespace
 {
-int rank_of(MPI_Comm comm)
-{
-  int r;
-  MPI_Comm_rank(comm, &r);
-  return r;
-}
-
 struct PairHash
 {
   std::size_t operator()(const std::pair<std::int64_t, std::int64_t>& p) const
@@ -40,9 +37,12 @@ CellGraph::CellGraph(const HopperModel& model) : _comm(model.mesh()->comm())
   auto x = mesh->geometry().x();
   auto gdofs = mesh->geometry().dofmap();
 
-  std::map<std::int32_t, int> facet_tag;
-  for (std::size_t i = 0; i < model.boundary()->indices().size(); ++i)
-    facet_tag[model.boundary()->indices()[i]] = model.boundary()->values()[i];
+  // Boundary facets: their tag and, for the side of a wall, their midpoint x.
+  auto tagged = model.boundary()->indices();
+  const std::vector<double> tagged_mid = dolfinx::mesh::compute_midpoints(*mesh, 1, tagged);
+  std::map<std::int32_t, std::pair<int, double>> facet_tag;
+  for (std::size_t i = 0; i < tagged.size(); ++i)
+    facet_tag[tagged[i]] = {model.boundary()->values()[i], tagged_mid[3 * i]};
 
   // Per cell: global index, 3 facet keys (2 global vertices each), flags.
   constexpr int ni = 9, nd = 9;
@@ -63,18 +63,10 @@ CellGraph::CellGraph(const HopperModel& model) : _comm(model.mesh()->comm())
       ints.push_back(std::max(g[0], g[1]));
       if (auto it = facet_tag.find(f); it != facet_tag.end())
       {
-        touches |= 1u << it->second;
-        if (it->second == WALL_STRAIGHT or it->second == WALL_CONVERGING)
-        {
-          // Which side: the facet midpoint's x (facet vertex = cell vertex).
-          double xm = 0;
-          auto cv = topo.connectivity(2, 0)->links(c);
-          for (auto vv : v)
-            for (int k = 0; k < 3; ++k)
-              if (cv[k] == vv)
-                xm += x[3 * gdofs.links(c)[k]];
-          left = left or xm < 0;
-        }
+        const auto [tag, xm] = it->second;
+        touches |= 1u << tag;
+        if (tag == WALL_STRAIGHT or tag == WALL_CONVERGING)
+          left = left or xm < 0; // which side of the symmetry line
       }
     }
     ints.push_back(touches);
@@ -90,35 +82,17 @@ CellGraph::CellGraph(const HopperModel& model) : _comm(model.mesh()->comm())
     reals.insert(reals.end(), {(p[0] + p[2] + p[4]) / 3, (p[1] + p[3] + p[5]) / 3, area});
   }
 
-  int size;
-  MPI_Comm_size(_comm, &size);
-  const bool root = rank_of(_comm) == 0;
+  const int size = dolfinx::MPI::size(_comm);
+  const bool root = dolfinx::MPI::rank(_comm) == 0;
   _counts.assign(size, 0);
   _offsets.assign(size + 1, 0);
   int count = n;
   MPI_Gather(&count, 1, MPI_INT, _counts.data(), 1, MPI_INT, 0, _comm);
   for (int r = 0; r < size; ++r)
     _offsets[r + 1] = _offsets[r] + _counts[r];
-  auto scaled = [&](int k, std::vector<int>& c, std::vector<int>& o)
-  {
-    c.resize(size);
-    o.resize(size);
-    for (int r = 0; r < size; ++r)
-    {
-      c[r] = k * _counts[r];
-      o[r] = k * _offsets[r];
-    }
-  };
-  std::vector<int> ci, oi, cd, od;
-  scaled(ni, ci, oi);
-  scaled(nd, cd, od);
   const int total = root ? _offsets[size] : 0;
-  std::vector<std::int64_t> all_ints(root ? ni * total : 0);
-  std::vector<double> all_reals(root ? nd * total : 0);
-  MPI_Gatherv(ints.data(), ni * n, MPI_INT64_T, all_ints.data(), ci.data(), oi.data(),
-              MPI_INT64_T, 0, _comm);
-  MPI_Gatherv(reals.data(), nd * n, MPI_DOUBLE, all_reals.data(), cd.data(), od.data(),
-              MPI_DOUBLE, 0, _comm);
+  const std::vector<std::int64_t> all_ints = gather_on_root(_comm, ints);
+  const std::vector<double> all_reals = gather_on_root(_comm, reals);
   if (!root)
     return;
 
@@ -154,7 +128,7 @@ CellGraph::CellGraph(const HopperModel& model) : _comm(model.mesh()->comm())
 
 std::vector<double> CellGraph::gather(const std::vector<double>& local) const
 {
-  const bool root = rank_of(_comm) == 0;
+  const bool root = dolfinx::MPI::rank(_comm) == 0;
   std::vector<double> positions(root ? _gathered_index.size() : 0);
   MPI_Gatherv(local.data(), static_cast<int>(_global_of_local.size()), MPI_DOUBLE,
               positions.data(), _counts.data(), _offsets.data(), MPI_DOUBLE, 0, _comm);
@@ -220,7 +194,7 @@ std::vector<std::int32_t> CellGraph::falling(const HopperModel& model,
 {
   const std::vector<char> active = gather_active(model);
   const std::vector<double> F = gather(F_local);
-  const bool root = rank_of(_comm) == 0;
+  const bool root = dolfinx::MPI::rank(_comm) == 0;
   std::vector<double> fall_by_position;
   std::int64_t failed = 0, unsupported_count = 0;
   if (root)
@@ -296,7 +270,7 @@ nlohmann::json verdict(MPI_Comm comm, const CellGraph& graph,
                        const OpeningSettings& thresholds, bool no_equilibrium)
 {
   nlohmann::json j;
-  if (rank_of(comm) == 0)
+  if (dolfinx::MPI::rank(comm) == 0)
   {
     const auto& cells = graph.cells();
     double area = 0, fallen_area = 0, void_top = 0, void_half_span = 0;

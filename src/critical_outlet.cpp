@@ -1,4 +1,6 @@
 #include "critical_outlet.h"
+
+#include <dolfinx/common/MPI.h>
 #include "config_reader.h"
 #include "run_case.h"
 
@@ -11,8 +13,7 @@ nlohmann::json critical_outlet(MPI_Comm comm, const Case& base,
                                const CriticalOutletSettings& s,
                                const std::filesystem::path& out)
 {
-  int rank;
-  MPI_Comm_rank(comm, &rank);
+  const int rank = dolfinx::MPI::rank(comm);
   if (!(s.min_width > 0 and s.min_width < s.max_width and s.max_width < base.geometry.width))
     throw InputError("critical-outlet: need 0 < --min < --max < the bin width "
                      + std::to_string(base.geometry.width) + " m");

@@ -45,10 +45,8 @@ std::string gmsh_error()
 /// rank waits forever for a rank that gave up).
 void on_rank0(MPI_Comm comm, const std::function<void()>& work)
 {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
   std::string error;
-  if (rank == 0)
+  if (dolfinx::MPI::rank(comm) == 0)
   {
     try
     {

@@ -87,24 +87,19 @@ HopperModel::HopperModel(const HopperMesh& hm, const Case& c)
       functionspace_form_equilibrium_F_p1, "Ex", _mesh));
   _S = std::make_shared<df::FunctionSpace>(df::create_functionspace(
       functionspace_form_equilibrium_pressure_integral, "stress_cell", _mesh));
-  _u = std::make_shared<df::Function<T>>(_V);
-  _u->name = "displacement";
-  _Ex = std::make_shared<df::Function<T>>(_Q);
-  _Ex->name = "Ex";
-  _Ey = std::make_shared<df::Function<T>>(_Q);
-  _Ey->name = "Ey";
-  _rho = std::make_shared<df::Function<T>>(_Q);
-  _rho->name = "rho";
-  _active_flag = std::make_shared<df::Function<T>>(_Q);
-  _active_flag->name = "active";
-  _stress = std::make_shared<df::Function<T>>(_S);
-  _stress->name = "stress";
-  auto cell_field = [&](const char* name)
+  auto field = [](std::shared_ptr<const df::FunctionSpace> space, const char* name)
   {
-    auto f = std::make_shared<df::Function<T>>(_Q);
+    auto f = std::make_shared<df::Function<T>>(space);
     f->name = name;
     return f;
   };
+  auto cell_field = [&](const char* name) { return field(_Q, name); };
+  _u = field(_V, "displacement");
+  _stress = field(_S, "stress");
+  _Ex = cell_field("Ex");
+  _Ey = cell_field("Ey");
+  _rho = cell_field("rho");
+  _active_flag = cell_field("active");
   _s1_hist = cell_field("s1_hist");
   _cohesion = cell_field("cohesion");
   _K = cell_field("K_ratio");
@@ -365,16 +360,12 @@ void HopperModel::update_stress()
 
 std::vector<double> HopperModel::cell_heights() const
 {
-  auto x = _mesh->geometry().x();
-  auto dofmap = _mesh->geometry().dofmap();
-  std::vector<double> y(dofmap.num_nodes());
-  for (std::int32_t c = 0; c < dofmap.num_nodes(); ++c)
-  {
-    double sum = 0;
-    for (auto node : dofmap.links(c))
-      sum += x[3 * node + 1];
-    y[c] = sum / dofmap.links(c).size();
-  }
+  std::vector<std::int32_t> cells(_mesh->geometry().dofmap().num_nodes());
+  std::iota(cells.begin(), cells.end(), 0);
+  const std::vector<double> mid = dm::compute_midpoints(*_mesh, 2, cells);
+  std::vector<double> y(cells.size());
+  for (std::size_t c = 0; c < y.size(); ++c)
+    y[c] = mid[3 * c + 1];
   return y;
 }
 
@@ -393,30 +384,17 @@ WallCells HopperModel::wall_cells()
   const std::vector<T> p = assemble(*_wall_pressure), tau = assemble(*_wall_shear),
                        len = assemble(*_wall_length);
   auto f_to_c = _mesh->topology().connectivity(1, 2);
-  auto f_to_v = _mesh->topology().connectivity(1, 0);
-  auto c_to_v = _mesh->topology().connectivity(2, 0);
-  auto x = _mesh->geometry().x();
-  auto gdofs = _mesh->geometry().dofmap();
   auto facets = _wall_tags->indices();
   auto parts = _wall_tags->values();
+  const std::vector<double> mid = dm::compute_midpoints(*_mesh, 1, facets);
   for (std::size_t i = 0; i < facets.size(); ++i)
   {
     const std::int32_t c = f_to_c->links(facets[i])[0];
     const std::int32_t d = _Q->dofmap()->cell_dofs(c)[0];
     if (len[d] <= 0)
       continue;
-    // Facet midpoint: the facet's vertices through the cell's geometry nodes.
-    double mx = 0, my = 0;
-    auto cv = c_to_v->links(c);
-    for (auto v : f_to_v->links(facets[i]))
-      for (std::size_t k = 0; k < cv.size(); ++k)
-        if (cv[k] == v)
-        {
-          mx += 0.5 * x[3 * gdofs.links(c)[k]];
-          my += 0.5 * x[3 * gdofs.links(c)[k] + 1];
-        }
-    w.x.push_back(mx);
-    w.y.push_back(my);
+    w.x.push_back(mid[3 * i]);
+    w.y.push_back(mid[3 * i + 1]);
     w.part.push_back(parts[i]);
     w.length.push_back(len[d]);
     w.pressure.push_back(p[d] / len[d]);

@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cmath>
 
 namespace hopper
 {
@@ -70,17 +69,17 @@ PropertyUpdate PowderLaws::update_properties(bool accelerate, double tolerance)
   for (std::int32_t cell : cells)
   {
     const std::int32_t d = dofmap->cell_dofs(cell)[0];
+    double cell_change = 0; // NaN-proof: isfinite below, not std::max
     bool finite = true;
     for (int k = 0; k < 3; ++k)
     {
       r.push_back(std::log(target[k]->x()->array()[d] / current[k]->x()->array()[d]));
       finite = finite and std::isfinite(r.back());
-      change = std::max(change, std::abs(r.back()));
+      cell_change = std::max(cell_change, std::abs(r.back()));
     }
+    change = std::max(change, cell_change);
     non_finite += !finite;
-    unconverged += std::max({std::abs(r[r.size() - 1]), std::abs(r[r.size() - 2]),
-                             std::abs(r[r.size() - 3])})
-                   > tolerance;
+    unconverged += cell_change > tolerance;
     clamped += _clamped->x()->array()[d];
   }
   MPI_Comm comm = _model.mesh()->comm();

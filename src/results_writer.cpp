@@ -26,10 +26,8 @@ std::string broadcast_string(MPI_Comm comm, std::string s)
 ResultsDirectory::ResultsDirectory(MPI_Comm comm, const fs::path& target)
     : _comm(comm), _target(fs::absolute(target).lexically_normal())
 {
-  int rank;
-  MPI_Comm_rank(comm, &rank);
   std::string work;
-  if (rank == 0)
+  if (dolfinx::MPI::rank(comm) == 0)
   {
     const fs::path parent = _target.parent_path();
     fs::create_directories(parent);
@@ -45,9 +43,7 @@ ResultsDirectory::ResultsDirectory(MPI_Comm comm, const fs::path& target)
 void ResultsDirectory::commit()
 {
   MPI_Barrier(_comm);
-  int rank;
-  MPI_Comm_rank(_comm, &rank);
-  if (rank == 0)
+  if (dolfinx::MPI::rank(_comm) == 0)
   {
     const fs::path old = _target.string() + ".old";
     fs::remove_all(old);
@@ -61,9 +57,7 @@ void ResultsDirectory::commit()
 
 void ResultsDirectory::discard()
 {
-  int rank;
-  MPI_Comm_rank(_comm, &rank);
-  if (rank == 0)
+  if (dolfinx::MPI::rank(_comm) == 0)
     fs::remove_all(_work);
 }
 
@@ -109,9 +103,7 @@ void FieldWriter::write(const HopperModel& model, double time)
 
 void write_json(MPI_Comm comm, const nlohmann::json& j, const fs::path& file)
 {
-  int rank;
-  MPI_Comm_rank(comm, &rank);
-  if (rank == 0)
+  if (dolfinx::MPI::rank(comm) == 0)
   {
     std::ofstream out(file);
     out << j.dump(2) << "\n";

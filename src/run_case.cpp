@@ -10,6 +10,7 @@
 #include "tags.h"
 #include "wall_profile.h"
 
+#include <dolfinx/common/MPI.h>
 #include <dolfinx/common/Timer.h>
 #include <dolfinx/common/timing.h>
 #include <fmt/core.h>
@@ -33,13 +34,6 @@ using nlohmann::json;
 
 namespace
 {
-bool is_root(MPI_Comm comm)
-{
-  int rank;
-  MPI_Comm_rank(comm, &rank);
-  return rank == 0;
-}
-
 /// The run's own timers (max over ranks), in the order they happen.
 json timing_table(MPI_Comm comm)
 {
@@ -176,15 +170,14 @@ double active_area(const HopperModel& m)
 
 json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
 {
-  const bool root = is_root(comm);
+  const bool root = dolfinx::MPI::rank(comm) == 0;
   // Progress lines per layer and cascade step: on a terminal by default,
   // not in logs (the summary has every step anyway).
   const bool progress = root
                         and (c.output.progress == "always"
                              or (c.output.progress == "auto" and isatty(fileno(stdout))));
   const auto start = std::chrono::steady_clock::now();
-  int ranks;
-  MPI_Comm_size(comm, &ranks);
+  const int ranks = dolfinx::MPI::size(comm);
   ResultsDirectory results(comm, out);
   json summary = {{"case", c.file.string()},
                   {"title", c.title},
@@ -251,6 +244,18 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
                c.model.degree, c.model.formulation, to_string(c.walls.condition),
                c.filling.layers);
 
+  // A failed solve: the summary says where (marked incomplete), next to what
+  // was completed, in the hidden partial directory; the run then fails.
+  auto record_failure = [&](const SolveError& e, const std::string& kept)
+  {
+    summary["error"] = e.what();
+    summary["failed_at"] = e.where;
+    summary["timings"] = timing_table(comm);
+    write_json(comm, summary, results.path() / "summary.json");
+    throw std::runtime_error(std::string(e.what()) + "; " + kept + " are in "
+                             + results.path().string());
+  };
+
   // 3. Filling, layer by layer, outlet closed.
   json steps = json::array();
   auto on_step = [&](const LayerRecord& r, bool last)
@@ -281,12 +286,7 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
   catch (const SolveError& e)
   {
     summary["steps"] = steps;
-    summary["error"] = e.what();
-    summary["failed_at"] = e.where;
-    summary["timings"] = timing_table(comm);
-    write_json(comm, summary, results.path() / "summary.json");
-    throw std::runtime_error(std::string(e.what()) + "; the completed layers are in "
-                             + results.path().string());
+    record_failure(e, "the completed layers");
   }
   summary["steps"] = steps;
   int unconverged = 0;
@@ -345,12 +345,7 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
     catch (const SolveError& e)
     {
       summary["opening"] = {{"steps", cascade}};
-      summary["error"] = e.what();
-      summary["failed_at"] = e.where;
-      summary["timings"] = timing_table(comm);
-      write_json(comm, summary, results.path() / "summary.json");
-      throw std::runtime_error(std::string(e.what()) + "; the filled state and the completed "
-                               "cascade steps are in " + results.path().string());
+      record_failure(e, "the filled state and the completed cascade steps");
     }
     summary["opening"] = {{"cascade", c.opening.region ? "region" : "front"},
                           {"unloading_factor", c.opening.unloading_factor},
@@ -451,16 +446,16 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
                    e["arch_span_m"].get<double>(), e["arch_crown_height_m"].get<double>());
       if (summary["analytic"].contains("jenike"))
       {
-      const json& jen = summary["analytic"]["jenike"];
-      fmt::print("  Jenike (plane flow, ff {:.3f}, {} hopper): {} with the intercept fit "
-                 "(B_min {}), {} through the origin\n",
-                 summary["analytic"]["flow_factor"].get<double>(),
-                 summary["analytic"]["flow_pattern"].get<std::string>(),
-                 jen["with_intercept"]["verdict_for_this_outlet"].get<std::string>(),
-                 jen["with_intercept"].contains("B_min")
-                     ? fmt::format("{:.3f} m", jen["with_intercept"]["B_min"].get<double>())
-                     : std::string("none"),
-                 jen["through_origin"]["verdict_for_this_outlet"].get<std::string>());
+        const json& jen = summary["analytic"]["jenike"];
+        fmt::print("  Jenike (plane flow, ff {:.3f}, {} hopper): {} with the intercept fit "
+                   "(B_min {}), {} through the origin\n",
+                   summary["analytic"]["flow_factor"].get<double>(),
+                   summary["analytic"]["flow_pattern"].get<std::string>(),
+                   jen["with_intercept"]["verdict_for_this_outlet"].get<std::string>(),
+                   jen["with_intercept"].contains("B_min")
+                       ? fmt::format("{:.3f} m", jen["with_intercept"]["B_min"].get<double>())
+                       : std::string("none"),
+                   jen["through_origin"]["verdict_for_this_outlet"].get<std::string>());
       }
     }
     fmt::print("  results: {} ({:.1f} s; with the pictures {:.1f} s)\n",

@@ -1,4 +1,5 @@
 #include "wall_profile.h"
+#include "gather.h"
 #include "analytic/silo_pressures.h"
 #include "tags.h"
 
@@ -23,18 +24,7 @@ std::vector<WallProfilePoint> wall_profile(HopperModel& model)
     local.insert(local.end(), {w.x[i], w.y[i], double(w.part[i]), w.length[i],
                                w.pressure[i], w.shear[i],
                                K[dofmap->cell_dofs(w.cell[i])[0]]});
-  MPI_Comm comm = model.mesh()->comm();
-  int size, rank;
-  MPI_Comm_size(comm, &size);
-  MPI_Comm_rank(comm, &rank);
-  int count = static_cast<int>(local.size());
-  std::vector<int> counts(size), offsets(size + 1, 0);
-  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-  for (int r = 0; r < size; ++r)
-    offsets[r + 1] = offsets[r] + counts[r];
-  std::vector<double> all(rank == 0 ? offsets[size] : 0);
-  MPI_Gatherv(local.data(), count, MPI_DOUBLE, all.data(), counts.data(),
-              offsets.data(), MPI_DOUBLE, 0, comm);
+  const std::vector<double> all = gather_on_root(model.mesh()->comm(), local);
 
   std::vector<WallProfilePoint> pts;
   std::vector<double> length;
@@ -71,10 +61,8 @@ nlohmann::json write_wall_profile(MPI_Comm comm,
                                   const Case& c, double mean_density,
                                   const std::filesystem::path& dir)
 {
-  int rank;
-  MPI_Comm_rank(comm, &rank);
   nlohmann::json j;
-  if (rank != 0)
+  if (dolfinx::MPI::rank(comm) != 0)
     return j;
   const Geometry& g = c.geometry;
   std::ofstream csv(dir / "wall_profile.csv");

@@ -3,6 +3,8 @@
 // Every number here comes from a data file; none is hidden in the code.
 #pragma once
 
+#include <cmath>
+
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -68,6 +70,12 @@ struct WallSettings
   double adhesion;        // a_w (Pa): wall yield locus tau = a_w + mu sigma_n
   double gamma0;          // Nitsche: gamma = gamma0 E / h
   int theta;              // Nitsche variant: 1, 0, -1
+  /// The wall friction coefficient the model uses: tan(phi_w) on Coulomb
+  /// walls, 0 on frictionless (slip) and fixed walls.
+  double mu() const
+  {
+    return condition == WallCondition::coulomb ? std::tan(friction_angle * M_PI / 180.0) : 0.0;
+  }
 };
 
 /// Filling layer by layer with the outlet closed (MODEL.md section 5).

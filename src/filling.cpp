@@ -22,8 +22,8 @@ std::string wall_hint(const Case& c)
     return " (symmetric Nitsche, nitsche_theta = 1, is stable only for nitsche_gamma0 large "
            "enough: with " + fmt::format("{:g}", c.walls.gamma0)
            + " use >= 10, or nitsche_theta = -1, which is stable for any gamma0)";
-  const double mu = std::tan(c.walls.friction_angle * M_PI / 180.0);
-  if (c.walls.condition == WallCondition::coulomb and mu > c.material.m)
+  const double mu = c.walls.mu();
+  if (mu > c.material.m)
     return fmt::format(" (the wall friction tan(phi_w) = {:.2f} exceeds the powder's own yield "
                        "gradient m = {:.2f}: the powder would shear inside rather than slide on "
                        "the wall, and static Coulomb friction this large is outside the range "

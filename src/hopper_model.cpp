@@ -113,7 +113,7 @@ HopperModel::HopperModel(const HopperMesh& hm, const Case& c)
                 {"theta", constant(c.walls.theta)},
                 // slip: frictionless and bilateral (u.n = 0); coulomb:
                 // unilateral contact with the wall yield locus
-                {"mu", constant(coulomb ? std::tan(c.walls.friction_angle * M_PI / 180.0) : 0.0)},
+                {"mu", constant(c.walls.mu())},
                 {"adhesion", constant(coulomb ? c.walls.adhesion : 0.0)},
                 {"unilateral", constant(coulomb ? 1.0 : 0.0)}};
 

@@ -88,6 +88,8 @@ json analytic_summary(const json& a)
                        "hopper analytic <case> --out <dir> gives the full report"}};
   for (const char* fit : {"with_intercept", "through_origin"})
   {
+    if (!cp.contains(fit)) // no radial field: no critical point either
+      continue;
     out["jenike"][fit] = {{"verdict_for_this_outlet", cp[fit]["verdict"]},
                           {"regime", cp[fit]["regime"]}};
     if (cp[fit].contains("B_min"))
@@ -417,7 +419,7 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
                e["density_range"][0].get<double>(), e["density_range"][1].get<double>(),
                std::min(e["Ex_range"][0].get<double>(), e["Ey_range"][0].get<double>()),
                std::max(e["Ex_range"][1].get<double>(), e["Ey_range"][1].get<double>()));
-    if (summary["wall"].contains("K_range_wall"))
+    if (summary["wall"].contains("K_straight_wall_mean"))
       fmt::print("  wall K {:.2f} .. {:.2f} (straight wall mean {:.3f})\n",
                  summary["wall"]["K_range_wall"][0].get<double>(),
                  summary["wall"]["K_range_wall"][1].get<double>(),
@@ -444,7 +446,8 @@ json run_case(MPI_Comm comm, const Case& c, const fs::path& out)
       if (v["outcome"] == "arching")
         fmt::print("  arch: span {:.3f} m, crown at {:.3f} m above the outlet\n",
                    e["arch_span_m"].get<double>(), e["arch_crown_height_m"].get<double>());
-      if (summary["analytic"].contains("jenike"))
+      if (summary["analytic"].contains("jenike")
+          and summary["analytic"]["flow_factor"].is_number())
       {
         const json& jen = summary["analytic"]["jenike"];
         fmt::print("  Jenike (plane flow, ff {:.3f}, {} hopper): {} with the intercept fit "

@@ -67,7 +67,8 @@ nlohmann::json write_wall_profile(MPI_Comm comm,
   const Geometry& g = c.geometry;
   std::ofstream csv(dir / "wall_profile.csv");
   csv << "side,part,s_along_wall_m,x_m,y_m,sigma_n_Pa,tau_Pa,K,mobilised_friction\n";
-  double Kmin = INFINITY, Kmax = -INFINITY, K_sum = 0, L_sum = 0;
+  double Kmin = INFINITY, Kmax = -INFINITY, K_sum = 0;
+  int K_count = 0; // straight-wall cells in the Janssen window
   for (const auto& p : profile)
   {
     const double mobilised = p.sigma_n > 0 ? p.tau / p.sigma_n : 0.0;
@@ -85,19 +86,22 @@ nlohmann::json write_wall_profile(MPI_Comm comm,
         and p.y > g.height_converging + 0.5 * g.width)
     {
       K_sum += p.K;
-      L_sum += 1;
+      ++K_count;
     }
   }
-  const double K_fe = L_sum > 0 ? K_sum / L_sum : 0.4;
-  const double mu = std::tan(c.walls.friction_angle * M_PI / 180.0);
+  const double mu = c.walls.mu();
   j["K_range_wall"] = {Kmin, Kmax};
-  j["K_straight_wall_mean"] = K_fe;
   j["mean_density"] = mean_density;
 
-  // Janssen with the FE's K and mean density; both walls frictional.
+  // Janssen with the FE's K and mean density; both walls frictional. No
+  // straight-wall window (a short bin), no K of the FE's own: no curve.
   std::ofstream jcsv(dir / "janssen.csv");
   jcsv << "y_m,depth_m,sigma_v_Pa,p_h_Pa\n";
-  if (mu > 0 and c.walls.condition == WallCondition::coulomb)
+  if (K_count == 0)
+    return j;
+  const double K_fe = K_sum / K_count;
+  j["K_straight_wall_mean"] = K_fe;
+  if (mu > 0)
   {
     const analytic::JanssenSlot janssen(mean_density, c.model.gravity, g.width, mu, K_fe);
     for (int i = 0; i <= 100; ++i)

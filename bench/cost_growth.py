@@ -34,7 +34,7 @@ def main():
             case = RUNS / f"{name}.toml"
             case.write_text(f'base = "{ROOT}/cases/case1.toml"\n[mesh]\nsize_bulk = {h}\n'
                             f'size_outlet = {h / 4}\nsize_transition = {h / 4}\n'
-                            '[filling]\nlayers = 1\n[opening]\nenabled = false\n'
+                            '[filling]\ntolerance = 1e-3\n[opening]\nenabled = false\n'
                             '[output]\nplots = false\n')
             cmd = [args.hopper, "run", str(case), "--out", str(RUNS / name)]
             if ranks > 1:

@@ -49,10 +49,9 @@ def configurations(quick):
     # (case 1 fills in one layer by default: the P1 h=10mm row)
     for layers in ([10, 165] if not quick else [10]):
         c.append((f"P1 h=10mm {layers} layers", f"[filling]\nlayers = {layers}\n", 1, []))
-    for h in [0.03, 0.02]:
-        c.append((f"P2 h={h * 1e3:g}mm 1 layer",
-                  mesh(h) + "[model]\ndegree = 2\n[filling]\nlayers = 1\n", 1, []))
-    c.append(("P1 h=14mm 1 layer", mesh(0.014) + "[filling]\nlayers = 1\n", 1, []))
+    # between the mesh levels, near the 1 % line
+    c.append(("P2 h=30mm", mesh(0.03) + "[model]\ndegree = 2\n", 1, []))
+    c.append(("P1 h=14mm", mesh(0.014), 1, []))
     # (case 1's fixed-point tolerance is 1e-2: the P1 h=10mm row)
     for tol in [1e-3, 1e-4]:
         c.append((f"P1 h=10mm tol={tol:g}", f"[filling]\ntolerance = {tol}\n", 1, []))
@@ -73,14 +72,10 @@ def reference(quick):
 def run_repeated(hopper, repeat, name, edits, ranks, petsc):
     """The fastest of `repeat` identical runs: on a shared 2-core machine a
     single run of a few seconds varies by ~25 %."""
-    best = None
-    for _ in range(repeat):
-        r = run(hopper, name, edits, ranks, petsc)
-        if r is None:
-            return None
-        if best is None or r["summary"]["seconds"] < best["summary"]["seconds"]:
-            best = dict(r, summary=dict(r["summary"]))
-    return best
+    runs = [run(hopper, name, edits, ranks, petsc) for _ in range(repeat)]
+    if any(r is None for r in runs):
+        return None
+    return min(runs, key=lambda r: r["summary"]["seconds"])
 
 
 def run(hopper, name, edits, ranks, petsc):
@@ -88,8 +83,7 @@ def run(hopper, name, edits, ranks, petsc):
     out = RUNS / slug
     case = RUNS / f"{slug}.toml"
     RUNS.mkdir(parents=True, exist_ok=True)
-    case.write_text(f'base = "{CASE}"\n[output]\nplots = false\n'
-                    + edits.replace("[output]\nplots = false\n", ""))
+    case.write_text(f'base = "{CASE}"\n[output]\nplots = false\n' + edits)
     cmd = [str(hopper), "run", str(case), "--out", str(out)] + petsc
     if ranks > 1:
         cmd = ["mpirun", "--allow-run-as-root", "-n", str(ranks)] + cmd

@@ -54,7 +54,7 @@ def sweep():
 
 
 # Extremes that must pass (the ctest): see stability.md for the full sweep.
-SUBSET = ["gamma0 = 100000", "theta = -1, gamma0 = 1", "mu = 1.00", "nu = 0.49",
+SUBSET = ["gamma0 = 1e+06", "theta = -1, gamma0 = 1", "mu = 2.00", "nu = 0.49",
           "outlet 10 mm", "1e4 modulus contrast"]
 
 
@@ -113,6 +113,9 @@ def main():
     if args.runs:
         RUNS = Path(args.runs)
     rows = []
+    missing = set(SUBSET) - {item[0] for item in sweep()}
+    if args.subset and missing:
+        sys.exit(f"stability --subset: no such runs in the sweep: {sorted(missing)}")
     for item in sweep():
         name, edits = item[0], item[1]
         nu = item[2] if len(item) > 2 else None

@@ -19,6 +19,7 @@ Case filling_case(int layers, bool lagged)
   Case c = test::coarse_case1();
   c.filling.layers = layers;
   c.filling.lagged = lagged;
+  c.filling.tolerance = 1e-3; // fixed here: the shipped case's tolerance may change
   c.solver.newton_rtol = 1e-10;
   return c;
 }

@@ -84,15 +84,10 @@ TEST(Friction, BlockOnInclineSticksJustAboveThreshold)
   const Reactions R = model.reactions();
   EXPECT_NEAR(R.wall_converging[0], 0.0, 1e-8 * R.weight);
   EXPECT_NEAR(R.wall_converging[1], R.weight, 1e-8 * R.weight);
-  // Tangential / normal reaction = tan(beta) = mu / 1.01 (within 1 % of mu),
-  // and nowhere does the wall shear exceed mu times the pressure.
-  const double N = R.weight * std::cos(beta), T = R.weight * std::sin(beta);
-  const double Fn = -(R.wall_converging[0] * std::sin(beta) - R.wall_converging[1] * std::cos(beta));
-  const double Ft = R.wall_converging[0] * std::cos(beta) + R.wall_converging[1] * std::sin(beta);
-  EXPECT_NEAR(Fn, N, 1e-8 * R.weight);
-  EXPECT_NEAR(Ft, T, 1e-8 * R.weight);
+  // (The mobilised friction Ft/Fn = tan(beta) follows from the two lines
+  // above; what friction must add is that nowhere does the wall shear
+  // exceed mu times the pressure, though the margin is only 1 %.)
   const double mu = 1.01 * std::tan(beta);
-  EXPECT_NEAR(Ft / Fn, mu, 0.0101 * mu);
   const WallCells w = model.wall_cells();
   ASSERT_FALSE(w.pressure.empty());
   for (std::size_t i = 0; i < w.pressure.size(); ++i)

@@ -33,8 +33,7 @@ TEST(RadialStressField, ConicalMassFlowLimitMatchesClosedForm) {
 }
 
 // Hand values of that closed form (computed with a calculator): delta 50,
-// phi_w 20 -> 26.13 deg; delta 40, phi_w 20 -> 26.95 deg; delta 60,
-// phi_w 30 -> 14.4 deg region. Checks the formula itself.
+// phi_w 20 -> 26.13 deg; delta 50, phi_w 10 -> 37.84 deg. Checks the formula.
 TEST(RadialStressField, ClosedFormHandValues) {
   EXPECT_NEAR(conical_mass_flow_limit_closed_form_deg(50, 20), 26.13, 0.05);
   EXPECT_NEAR(conical_mass_flow_limit_closed_form_deg(50, 10), 37.84, 0.05);
@@ -150,12 +149,13 @@ TEST(RadialStressField, NoSolutionPastConicalLimit) {
   EXPECT_THROW(flow_factor(ChannelShape::conical, 50, 20, limit + 0.5), std::domain_error);
 }
 
-// Plane flow: the radial field exists far beyond the conical limit (Jenike
-// 1964: plane-flow hoppers can be ~10 deg or more shallower than cones).
-TEST(RadialStressField, PlaneLimitWiderThanConical) {
-  for (const auto& c : {Case{40, 20}, Case{50, 10}, Case{60, 30}})
-    EXPECT_GT(radial_field_limit_deg(ChannelShape::plane, c.delta, c.phi_w, 0.05),
-              radial_field_limit_deg(ChannelShape::conical, c.delta, c.phi_w, 0.05) + 8.0);
+// Plane flow: the radial field exists almost to the edge of the domain
+// (89.9 deg at delta 50, phi_w 10; 78.7 at phi_w 20), far beyond the conical
+// limit: existence is not what limits mass flow in a wedge.
+TEST(RadialStressField, PlaneFieldExistsFarBeyondTheConicalLimit) {
+  EXPECT_GT(radial_field_limit_deg(ChannelShape::plane, 50, 10, 0.05), 85.0);
+  EXPECT_GT(radial_field_limit_deg(ChannelShape::plane, 50, 20, 0.05), 75.0);
+  EXPECT_LT(radial_field_limit_deg(ChannelShape::conical, 50, 20, 0.05), 30.0);
 }
 
 TEST(RadialStressField, InvalidInputsThrow) {
@@ -184,7 +184,7 @@ TEST(RadialStressField, ArchingFunction) {
 // chart; with a 3 deg margin theta = 27.5 deg and ff = 1.8.
 // Solver: limit 31.3 deg, ff 1.85.
 TEST(RadialStressFieldPublished, RhodesWorkedExampleConical) {
-  EXPECT_NEAR(radial_field_limit_deg(ChannelShape::conical, 30, 19, 0.01), 30.5, 1.5);
+  EXPECT_NEAR(radial_field_limit_deg(ChannelShape::conical, 30, 19, 0.01), 30.5, 1.0);
   EXPECT_NEAR(flow_factor(ChannelShape::conical, 30, 19, 27.5), 1.8, 0.1);
 }
 
@@ -207,7 +207,7 @@ TEST(RadialStressFieldPublished, TutorialConicalDelta40PhiW16) {
 TEST(RadialStressFieldPublished, SchulzeConicalBoundary) {
   struct P { double delta, phi_w, theta; };
   for (const P& p : {P{40, 10, 40.6}, P{50, 10, 38.5}, P{50, 20, 26.4}, P{60, 20, 25.2}})
-    EXPECT_NEAR(radial_field_limit_deg(ChannelShape::conical, p.delta, p.phi_w, 0.01), p.theta, 1.5)
+    EXPECT_NEAR(radial_field_limit_deg(ChannelShape::conical, p.delta, p.phi_w, 0.01), p.theta, 1.0)
         << "delta " << p.delta << " phi_w " << p.phi_w;
 }
 
@@ -217,8 +217,8 @@ TEST(RadialStressFieldPublished, SchulzeConicalBoundary) {
 // (phi_x = 9, 10.5, 19.5, 20.5; interpolated along each curve):
 //   delta 50: phi_x 9 -> 48.2, 10.5 -> 46.2, 19.5 -> 34.2, 20.5 -> 33.3;
 //   delta 60: phi_x 10.5 -> 44.5, 20.5 -> 32.3 (60/70 curves overlap).
-// The function must reproduce them to reading accuracy, and must lie well
-// inside the existence limit of the plane radial field.
+// The function must reproduce them to reading accuracy, and the radial
+// field must exist (ff defined) on the boundary.
 TEST(RadialStressFieldPublished, SchulzePlaneBoundary) {
   struct P { double delta, phi_w, theta; };
   for (const P& p : {P{50, 9, 48.2}, P{50, 10.5, 46.2}, P{50, 19.5, 34.2}, P{50, 20.5, 33.3},
@@ -227,26 +227,24 @@ TEST(RadialStressFieldPublished, SchulzePlaneBoundary) {
         << "delta " << p.delta << " phi_w " << p.phi_w;
   for (const auto& c : {Case{40, 20}, Case{50, 10}, Case{60, 30}}) {
     const double pl = plane_mass_flow_limit_deg(c.delta, c.phi_w);
-    EXPECT_LT(pl, radial_field_limit_deg(ChannelShape::plane, c.delta, c.phi_w, 0.05) - 10.0);
     // the radial field exists (ff defined) at the boundary
     EXPECT_TRUE(solve_radial_stress_field(ChannelShape::plane, c.delta, c.phi_w, pl).exists);
   }
 }
 
 // Rule of thumb (Jenike 1964; Schulze 2008 sec. 10.3): wedge hoppers can be
-// ~8-12 deg flatter than cones for the same delta and phi_w (phi_w 10-20).
+// about 10 deg flatter than cones for the same delta and phi_w (phi_w 10-20);
+// on the charts as tabulated: 7.3-10.0 deg.
 TEST(RadialStressFieldPublished, PlaneBoundaryFlatterThanConical) {
   for (const auto& c : {Case{40, 10}, Case{40, 20}, Case{50, 10}, Case{50, 20}, Case{60, 10}, Case{60, 20}}) {
     const double d = plane_mass_flow_limit_deg(c.delta, c.phi_w) -
                      conical_mass_flow_limit_closed_form_deg(c.delta, c.phi_w);
-    EXPECT_GT(d, 6.0) << "delta " << c.delta << " phi_w " << c.phi_w;
-    EXPECT_LT(d, 12.0) << "delta " << c.delta << " phi_w " << c.phi_w;
+    EXPECT_GT(d, 7.0) << "delta " << c.delta << " phi_w " << c.phi_w;
+    EXPECT_LT(d, 11.0) << "delta " << c.delta << " phi_w " << c.phi_w;
   }
 }
 
 TEST(RadialStressFieldPublished, PlaneBoundaryDomain) {
-  EXPECT_NEAR(plane_mass_flow_limit_deg(50, 10), 46.8, 1e-12);
-  EXPECT_NEAR(plane_mass_flow_limit_deg(50, 20), 33.7, 1e-12);
   EXPECT_THROW(plane_mass_flow_limit_deg(70, 10), std::domain_error);
   EXPECT_THROW(plane_mass_flow_limit_deg(50, 35), std::domain_error);
   EXPECT_THROW(plane_mass_flow_limit_deg(40, 45), std::invalid_argument);

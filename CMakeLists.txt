@@ -65,6 +65,7 @@ compile_ufl(material_laws)
 compile_ufl(failure)
 compile_ufl(manufactured)
 compile_ufl(plasticity)   # plane-strain elastoplastic FE (src/plasticity/plastic_problem.cpp)
+compile_ufl(plastic_equilibrium) # the hopper with Mohr-Coulomb plasticity (src/hopper_model.cpp)
 
 # --- Analytical references (Jenike, Janssen, EN 1991-4): plain C++ ---------
 add_library(hopper_analytic STATIC
@@ -99,14 +100,17 @@ add_library(hopper_core STATIC
   src/run_case.cpp
   src/report.cpp
   src/analytic_case.cpp
+  src/plasticity/material_points.cpp
   ${FORMS_DIR}/equilibrium.c
+  ${FORMS_DIR}/plastic_equilibrium.c
+  ${FORMS_DIR}/plasticity.c
   ${FORMS_DIR}/material_laws.c
   ${FORMS_DIR}/failure.c)
 target_include_directories(hopper_core PUBLIC src ${FORMS_DIR} ${GMSH_INCLUDE_DIR})
 target_compile_definitions(hopper_core PRIVATE
   HOPPER_DEFAULT_GEO="${CMAKE_SOURCE_DIR}/meshes/wedge_hopper.geo"
   HOPPER_SCRIPTS_DIR="${CMAKE_SOURCE_DIR}/scripts")
-target_link_libraries(hopper_core PUBLIC dolfinx hopper_analytic tomlplusplus::tomlplusplus
+target_link_libraries(hopper_core PUBLIC dolfinx hopper_analytic hopper_plasticity tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json fmt::fmt ${GMSH_LIBRARY})
 target_compile_options(hopper_core PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>)
 
@@ -116,8 +120,7 @@ target_link_libraries(hopper PRIVATE hopper_core CLI11::CLI11)
 # --- Elastoplastic FE solver and limit-load benchmarks (plane strain) ------
 add_library(hopper_plastic_fe STATIC
   src/plasticity/plastic_problem.cpp
-  src/plasticity/limit_analysis.cpp
-  ${FORMS_DIR}/plasticity.c)
+  src/plasticity/limit_analysis.cpp)
 target_include_directories(hopper_plastic_fe PUBLIC src ${FORMS_DIR})
 target_link_libraries(hopper_plastic_fe PUBLIC hopper_core hopper_plasticity)
 target_compile_options(hopper_plastic_fe PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>)

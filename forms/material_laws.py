@@ -16,6 +16,9 @@
 #   clamped           1 where the anisotropy clamp acted
 #   s1_hist_new       running maximum of the major principal compressive stress
 #   cohesion          c = c0 + c1 s1_hist
+#   cohesion_now      c = c0 + c1 max(s1_hist, s1 of stress_cell): the
+#                     strength of a cell while it consolidates (the
+#                     elastoplastic filling's fixed point)
 #   K_ratio           s_h / s_v (lateral pressure ratio), 0 where s_v <= 0
 
 from ufl import (Coefficient, Constant, FiniteElement, TensorElement,
@@ -71,9 +74,10 @@ clamped = conditional(use_orthotropic, conditional(Or(too_stiff_x, too_stiff_y),
 
 s1_hist_new = max_value(s1_hist, pm.major_principal_stress(stress_cell))
 cohesion = pm.cohesion_law(s1_hist, c0, c1)
+cohesion_now = pm.cohesion_law(s1_hist_new, c0, c1)
 K_ratio = conditional(gt(s_v, 0), s_h / max_value(s_v, 1e-300), 0)
 
 midpoint = [[1.0 / 3.0, 1.0 / 3.0]]
 expressions = [(rho_new, midpoint), (Ex_new, midpoint), (Ey_new, midpoint),
                (clamped, midpoint), (s1_hist_new, midpoint),
-               (cohesion, midpoint), (K_ratio, midpoint)]
+               (cohesion, midpoint), (K_ratio, midpoint), (cohesion_now, midpoint)]

@@ -58,6 +58,14 @@ Material read_material(const std::filesystem::path& file)
   m.c0 = strength.number("c0", Range::non_negative());
   m.c1 = strength.number("c1", Range::non_negative());
   m.delta = strength.number("delta", Range::open(0.0, 90.0));
+  // Read by the Mohr-Coulomb model only; psi <= phi is checked below.
+  m.dilatancy_angle = strength.number("dilatancy_angle", 0.0, Range{0.0, 90.0, true, false});
+  m.tension_cutoff = strength.number("tension_cutoff", 1.0, Range{0.0, 1.0, true, true});
+  if (m.dilatancy_angle > m.friction_angle_deg() + 1e-12)
+    strength.fail("dilatancy_angle", "= " + std::to_string(m.dilatancy_angle)
+                                         + " deg exceeds the friction angle atan(m) = "
+                                         + std::to_string(m.friction_angle_deg())
+                                         + " deg (allowed: 0 <= psi <= phi)");
   strength.finish();
 
   TableReader st = top.table("shear_test", true);
@@ -197,6 +205,32 @@ Case read_case(const std::filesystem::path& file)
   c.model.formulation
       = model.choice("formulation", "plane_stress", {"plane_stress", "plane_strain"});
   c.model.gravity = model.number("gravity", 9.81, Range::positive());
+  c.model.material = model.choice("material", "elastic", {"elastic", "mohr_coulomb"});
+  if (c.model.plastic())
+  {
+    // What the elastoplastic model is built for (docs/model.md section 13).
+    if (!c.model.plane_strain())
+      model.fail("material", "= \"mohr_coulomb\" needs formulation = \"plane_strain\" "
+                             "(the return mapping is plane strain: sigma_zz is a principal "
+                             "stress of the state)");
+    if (c.walls.theta != 0 and c.walls.condition != WallCondition::fixed)
+      w.fail("nitsche_theta", "= " + std::to_string(c.walls.theta)
+                                  + " with material = \"mohr_coulomb\": the Nitsche terms "
+                                    "of theta != 0 vary with the tangent, which the Jacobian "
+                                    "leaves out, and Newton then cycles (measured on case 1 at "
+                                    "||F|| ~ 1e-5); use nitsche_theta = 0");
+    if (c.filling.orthotropic)
+      f.fail("closure", "= \"orthotropic\" is elastic only: the Mohr-Coulomb return "
+                        "mapping in principal stresses needs isotropic elasticity; use "
+                        "closure = \"isotropic\" with material = \"mohr_coulomb\"");
+    if (c.filling.air)
+      f.fail("unfilled", "= \"air\" is elastic only: unfilled cells have no strength; "
+                         "use unfilled = \"inactive\" with material = \"mohr_coulomb\"");
+    if (c.opening.enabled)
+      op.fail("enabled", "= true: with material = \"mohr_coulomb\" the opening is the "
+                         "collapse analysis, not built yet (docs/known_limits.md); set "
+                         "[opening] enabled = false to fill with plasticity");
+  }
   if (failure_check == "in_plane" and c.model.plane_strain())
     op.fail("failure_check", "= \"in_plane\": in plane strain sigma_zz is one of the three "
                              "principal stresses the failure check sees; use \"principal\"");

@@ -27,6 +27,14 @@ struct Material
   double nu;       // Poisson ratio nu_xy
   double m;        // yield-locus gradient tan(phi)
   double c0, c1;   // cohesion c = c0 + c1 s1
+  /// Mohr-Coulomb plasticity ([model] material = "mohr_coulomb"): the
+  /// dilatancy angle psi (deg, 0 <= psi <= phi = atan m; psi = phi is
+  /// associated flow) and the tensile strength as a fraction of the apex
+  /// c/m of the locus (1: the apex, no cut below it; 0: no tension at all).
+  double dilatancy_angle = 0.0;
+  double tension_cutoff = 1.0;
+  /// phi = atan(m), the friction angle of the yield locus (degrees).
+  double friction_angle_deg() const { return std::atan(m) * 180.0 / M_PI; }
   double delta;    // effective angle of internal friction (deg)
   /// Shear-tester (ring shear) results the laws are traced to.
   struct ShearTest
@@ -135,6 +143,9 @@ struct ModelSettings
   int degree;                 // Lagrange degree of the displacement, 1 or 2
   std::string formulation;    // "plane_stress" (the source's) or "plane_strain"
   bool plane_strain() const { return formulation == "plane_strain"; }
+  /// "elastic" (the source's) or "mohr_coulomb" (elastoplastic, plane strain).
+  std::string material = "elastic";
+  bool plastic() const { return material == "mohr_coulomb"; }
   double gravity;             // m/s^2
 };
 

@@ -58,7 +58,7 @@ std::vector<int> layer_of_cells(const HopperModel& model, int layers)
 
 nlohmann::json to_json(const LayerRecord& r)
 {
-  return {{"layer", r.layer},
+  nlohmann::json j = {{"layer", r.layer},
           {"active_cells", r.active_cells},
           {"fixed_point_iterations", r.fixed_point_iterations},
           {"fixed_point_converged", r.fixed_point_converged},
@@ -69,6 +69,11 @@ nlohmann::json to_json(const LayerRecord& r)
           {"weight", r.reactions.weight},
           {"vertical_imbalance", r.reactions.vertical_imbalance()},
           {"seconds", r.seconds}};
+  if (std::isfinite(r.max_yield_excess))
+    j["plasticity"] = {{"max_yield_excess", r.max_yield_excess},
+                       {"yielding_fraction", r.yielding_fraction},
+                       {"yielded_fraction", r.yielded_fraction}};
+  return j;
 }
 
 FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
@@ -96,9 +101,11 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
   for (int k = 0; k < f.layers; ++k)
   {
     const auto start = std::chrono::steady_clock::now();
+    std::vector<std::int32_t> placed;
     for (std::size_t cell = 0; cell < layer.size(); ++cell)
       if (layer[cell] == k)
-        active.push_back(static_cast<std::int32_t>(cell));
+        placed.push_back(static_cast<std::int32_t>(cell));
+    active.insert(active.end(), placed.begin(), placed.end());
     if (f.air)
     {
       std::vector<std::int32_t> air;
@@ -116,6 +123,8 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
     }
     else
       model.set_active_cells(active);
+    if (model.plastic())
+      model.place_cells(placed); // stress free on the powder below
     laws.restart();
 
     LayerRecord rec;
@@ -126,7 +135,25 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
     const int max_it = f.lagged ? 1 : f.max_iterations;
     for (int it = 1; it <= max_it; ++it)
     {
-      const NewtonReport r = model.solve(solver, newton);
+      // Plasticity: E and c of this iterate. The first iterate of a layer
+      // is elastic: the new powder has no strength yet (c of s1_hist = 0),
+      // and its elastic stress is the fixed point's first guess of it.
+      if (model.plastic())
+        model.set_plastic_parameters(it == 1);
+      NewtonReport r = model.solve(solver, newton);
+      if (!r.converged and model.plastic() and it > 1 and !r.non_finite)
+      {
+        // Newton from the last iterate can cycle among plastic states;
+        // from the elastic predictor of the same step it converges (the
+        // cohesionless bin and case 1 measured so).
+        rec.newton_iterations.push_back(r.iterations);
+        model.set_plastic_parameters(true);
+        const NewtonReport predictor = model.solve(solver, newton);
+        rec.newton_iterations.push_back(predictor.iterations);
+        model.set_plastic_parameters();
+        if (predictor.converged)
+          r = model.solve(solver, newton);
+      }
       rec.newton_iterations.push_back(r.iterations);
       if (!r.converged)
       {
@@ -147,6 +174,8 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
       rec.reactions = model.reactions();
       model.update_stress();
       const PropertyUpdate u = laws.update_properties(f.aitken and !f.lagged, f.tolerance);
+      if (model.plastic())
+        laws.update_cohesion();
       if (u.non_finite > 0)
       {
         const std::string why = "the material laws gave a non-finite density or modulus in "
@@ -166,6 +195,14 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
         rec.fixed_point_converged = true;
         break;
       }
+    }
+    if (model.plastic())
+    {
+      model.commit_state();
+      rec.max_yield_excess = model.max_yield_excess();
+      const std::array<double, 2> fr = model.plastic_fractions();
+      rec.yielding_fraction = fr[0];
+      rec.yielded_fraction = fr[1];
     }
     // The stress of the last solve is the step's stress: its history.
     laws.update_history();

@@ -6,6 +6,15 @@
 // active powder (the source's scheme), with the properties brought to a
 // fixed point of the material laws (or lagged one step, as the source did),
 // and then the stress history of every cell is updated.
+//
+// With [model] material = "mohr_coulomb" each step is an INCREMENTAL
+// elastoplastic step instead: the new layer is placed stress free on the
+// deformed powder below, the return mapping runs from the state committed
+// at the end of the previous layer, and the same fixed point moves rho, E
+// and the cohesion of every cell (c from max(s1_hist, s1 now), so a cell
+// is as strong as its consolidation) until they change by less than the
+// tolerance; the converged step is committed. The layers therefore matter
+// (plasticity is path dependent; bench/results/plastic_filling.md).
 #pragma once
 
 #include "case_config.h"
@@ -14,6 +23,7 @@
 #include "newton_solver.h"
 
 #include <array>
+#include <cmath>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -34,6 +44,10 @@ struct LayerRecord
   std::int64_t unconverged_cells = 0; // cells still changing by more than the tolerance
   Reactions reactions;
   double seconds = 0;
+  // Mohr-Coulomb only (NaN when elastic).
+  double max_yield_excess = NAN;     // committed state, relative (round-off)
+  double yielding_fraction = NAN;    // material points that yielded in this step
+  double yielded_fraction = NAN;     // ... that have yielded in any step
 };
 
 /// What the filling did, layer by layer.

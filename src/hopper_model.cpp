@@ -1,5 +1,8 @@
 #include "hopper_model.h"
 #include "equilibrium.h"
+#include "plastic_equilibrium.h"
+#include "plasticity.h"
+#include "plasticity/material_points.h"
 #include "tags.h"
 
 #include <dolfinx/common/Timer.h>
@@ -54,6 +57,39 @@ DegreeForms forms_of_degree(int k)
           "u_p2"};
 }
 
+/// The same forms with the stress of the material points
+/// (forms/plastic_equilibrium.py); `stress` is unused (the points hold it).
+DegreeForms plastic_forms_of_degree(int k)
+{
+  if (k == 1)
+    return {form_plastic_equilibrium_F_p1,
+            form_plastic_equilibrium_J_p1,
+            {form_plastic_equilibrium_wall_straight_fx_p1,
+             form_plastic_equilibrium_wall_straight_fy_p1,
+             form_plastic_equilibrium_wall_converging_fx_p1,
+             form_plastic_equilibrium_wall_converging_fy_p1},
+            form_plastic_equilibrium_wall_pressure_cell_p1,
+            form_plastic_equilibrium_wall_shear_cell_p1,
+            nullptr,
+            functionspace_form_plastic_equilibrium_F_p1,
+            "u_p1"};
+  return {form_plastic_equilibrium_F_p2,
+          form_plastic_equilibrium_J_p2,
+          {form_plastic_equilibrium_wall_straight_fx_p2,
+           form_plastic_equilibrium_wall_straight_fy_p2,
+           form_plastic_equilibrium_wall_converging_fx_p2,
+           form_plastic_equilibrium_wall_converging_fy_p2},
+          form_plastic_equilibrium_wall_pressure_cell_p2,
+          form_plastic_equilibrium_wall_shear_cell_p2,
+          nullptr,
+          functionspace_form_plastic_equilibrium_F_p2,
+          "u_p2"};
+}
+
+/// Weight of the elastic tangent in the fallback for a singular consistent
+/// tangent (as in src/plasticity/plastic_problem.cpp).
+constexpr double kTangentBlend = 1e-3;
+
 double sum_over_ranks(MPI_Comm comm, double x)
 {
   double y = 0;
@@ -75,6 +111,8 @@ double Reactions::vertical_imbalance() const
 {
   return std::abs(total()[1] - weight) / weight;
 }
+
+HopperModel::~HopperModel() = default;
 
 HopperModel::HopperModel(const HopperMesh& hm, const Case& c)
     : _mesh(hm.mesh), _boundary(hm.boundary), _degree(c.model.degree),
@@ -113,6 +151,32 @@ HopperModel::HopperModel(const HopperMesh& hm, const Case& c)
                 {"mu", constant(c.walls.mu())},
                 {"adhesion", constant(coulomb ? c.walls.adhesion : 0.0)},
                 {"unilateral", constant(coulomb ? 1.0 : 0.0)}};
+
+  if (c.model.plastic())
+  {
+    const bool p1 = _degree == 1;
+    const std::string k = p1 ? "_p1" : "_p2";
+    auto F_space = p1 ? functionspace_form_plastic_equilibrium_F_p1
+                      : functionspace_form_plastic_equilibrium_F_p2;
+    auto J_space = p1 ? functionspace_form_plastic_equilibrium_J_p1
+                      : functionspace_form_plastic_equilibrium_J_p2;
+    _point_stress = field(std::make_shared<df::FunctionSpace>(
+                              df::create_functionspace(F_space, "stress" + k, _mesh)),
+                          "point_stress");
+    _point_tangent = field(std::make_shared<df::FunctionSpace>(
+                               df::create_functionspace(J_space, "tangent" + k, _mesh)),
+                           "point_tangent");
+    auto strain = std::make_unique<df::Expression<T>>(df::create_expression<T>(
+        *(p1 ? expression_plasticity_strain_p1 : expression_plasticity_strain_p2),
+        {{"u" + k, _u}}, {}, _mesh));
+    _points = std::make_unique<plasticity::MaterialPoints>(std::move(strain), _point_stress,
+                                                           _point_tangent);
+    _plastic_settings = {c.material.nu, std::atan(c.material.m),
+                         c.material.dilatancy_angle * M_PI / 180.0, c.material.tension_cutoff};
+    _plastic_strain = cell_field("plastic_strain");
+    _yield_flag = cell_field("yielding");
+    _multiplier = cell_field("plastic_multiplier");
+  }
 
   _material->set_uniform(c.material.rho0, c.material.E0);
   const std::int32_t num_cells = _mesh->topology().index_map(2)->size_local();
@@ -229,10 +293,16 @@ void HopperModel::rebuild()
   _bc_inactive = std::make_shared<const df::DirichletBC<T>>(zero2, inactive, _V);
 
   // Forms bound to the new tags (cheap: no code generation at run time).
-  const DegreeForms f = forms_of_degree(_degree);
-  const std::map<std::string, std::shared_ptr<const df::Function<T>>> coeffs
+  const DegreeForms f = plastic() ? plastic_forms_of_degree(_degree) : forms_of_degree(_degree);
+  std::map<std::string, std::shared_ptr<const df::Function<T>>> coeffs
       = {{f.u_name, _u}, {"Ex", _material->Ex()}, {"Ey", _material->Ey()},
          {"rho", _material->rho()}};
+  if (plastic())
+  {
+    const std::string k = _degree == 1 ? "_p1" : "_p2";
+    coeffs["stress" + k] = _point_stress;
+    coeffs["tangent" + k] = _point_tangent;
+  }
   const std::map<df::IntegralType, const dm::MeshTags<int>*> subdomains
       = {{df::IntegralType::cell, _cell_tags.get()},
          {df::IntegralType::exterior_facet, _wall_tags.get()}};
@@ -261,6 +331,14 @@ void HopperModel::rebuild()
   _problem = std::make_unique<NonlinearProblem>(
       _F, _J, _u, BCs{_bc_gate, _bc_walls, _bc_symmetry, _bc_inactive},
       inactive);
+  if (plastic())
+  {
+    _load = make(_degree == 1 ? form_plastic_equilibrium_load_p1
+                              : form_plastic_equilibrium_load_p2, false);
+    _problem->set_load(_load);
+    _problem->set_state_update([this] { _points->update(_active); });
+    _problem->set_tangent_fallback([this] { _points->regularise_tangent(kTangentBlend); });
+  }
 }
 
 NewtonReport HopperModel::solve(LinearSolver& solver,
@@ -338,6 +416,30 @@ Reactions HopperModel::reactions()
 void HopperModel::update_stress()
 {
   dolfinx::common::Timer timer("hopper: stress");
+  if (plastic())
+  {
+    // The cell means of the point stresses (the degree-2 rule's weights
+    // are equal), and the plastic fields.
+    const int npts = _points->points_per_cell();
+    const std::vector<double>& sp = _points->stress();
+    auto S = _stress->x()->mutable_array();
+    auto zz = _sigma_zz->x()->mutable_array();
+    for (std::int32_t c : _active)
+    {
+      std::array<double, 4> mean{0, 0, 0, 0};
+      for (int q = 0; q < npts; ++q)
+        for (int k = 0; k < 4; ++k)
+          mean[k] += sp[4 * (static_cast<std::size_t>(c) * npts + q) + k] / npts;
+      const std::int32_t d = _Q->dofmap()->cell_dofs(c)[0];
+      S[4 * d + 0] = mean[0];
+      S[4 * d + 1] = mean[3];
+      S[4 * d + 2] = mean[3];
+      S[4 * d + 3] = mean[1];
+      zz[d] = mean[2];
+    }
+    update_plastic_fields();
+    return;
+  }
   if (!_stress_expression)
   {
     // Bound to the model's own fields, so it is made once and reused.
@@ -353,6 +455,98 @@ void HopperModel::update_stress()
   }
   _stress->interpolate(*_stress_expression);
   _sigma_zz->interpolate(*_sigma_zz_expression);
+}
+
+void HopperModel::update_plastic_fields()
+{
+  const int npts = _points->points_per_cell();
+  const std::vector<double>& ep = _points->plastic_strain();
+  const std::vector<double>& lambda = _points->multiplier();
+  const std::vector<char>& yielding = _points->plastic();
+  auto e = _plastic_strain->x()->mutable_array();
+  auto y = _yield_flag->x()->mutable_array();
+  auto l = _multiplier->x()->mutable_array();
+  std::fill(e.begin(), e.end(), 0.0);
+  std::fill(y.begin(), y.end(), 0.0);
+  std::fill(l.begin(), l.end(), 0.0);
+  for (std::int32_t c : _active)
+  {
+    const std::int32_t d = _Q->dofmap()->cell_dofs(c)[0];
+    for (int q = 0; q < npts; ++q)
+    {
+      const std::size_t p = static_cast<std::size_t>(c) * npts + q;
+      // e_p = (xx, yy, zz, gamma_xy): e:e = xx^2 + yy^2 + zz^2 + gamma^2/2
+      const double* a = &ep[4 * p];
+      const double ee = a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + 0.5 * a[3] * a[3];
+      e[d] += std::sqrt(2.0 / 3.0 * ee) / npts;
+      l[d] += lambda[p] / npts;
+      y[d] = std::max(y[d], yielding[p] ? 1.0 : 0.0);
+    }
+  }
+}
+
+void HopperModel::set_plastic_parameters(bool elastic)
+{
+  _points->set_elastic(elastic);
+  const PlasticSettings& s = _plastic_settings;
+  auto E = _material->Ex()->x()->array();
+  auto c = _material->cohesion()->x()->array();
+  for (std::int32_t cell : _active)
+  {
+    const std::int32_t d = _Q->dofmap()->cell_dofs(cell)[0];
+    plasticity::MohrCoulomb mc{c[d], s.phi, s.psi, std::nullopt};
+    if (s.tension_cutoff < 1.0)
+      mc.tensile_strength = s.tension_cutoff * mc.apex();
+    _points->set_cell(cell, plasticity::Elastic{E[d], s.nu}, mc);
+  }
+}
+
+void HopperModel::place_cells(const std::vector<std::int32_t>& cells)
+{
+  set_plastic_parameters();
+  _u->x()->scatter_fwd();
+  _points->update(_active);
+  _points->place(cells);
+}
+
+void HopperModel::commit_state()
+{
+  _points->commit();
+  update_plastic_fields();
+}
+
+double HopperModel::max_yield_excess() const
+{
+  const std::int32_t owned = _mesh->topology().index_map(2)->size_local();
+  std::vector<std::int32_t> cells;
+  for (std::int32_t c : _powder)
+    if (c < owned)
+      cells.push_back(c);
+  double local = _points->max_yield_excess(cells), global = 0;
+  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MAX, _mesh->comm());
+  return global;
+}
+
+std::array<double, 2> HopperModel::plastic_fractions() const
+{
+  const std::int32_t owned = _mesh->topology().index_map(2)->size_local();
+  const int npts = _points->points_per_cell();
+  const std::vector<double>& ep = _points->plastic_strain();
+  std::array<double, 3> n{0, 0, 0}; // yielded now, ever, points
+  for (std::int32_t c : _powder)
+  {
+    if (c >= owned)
+      continue;
+    for (int q = 0; q < npts; ++q)
+    {
+      const std::size_t p = static_cast<std::size_t>(c) * npts + q;
+      n[0] += _points->plastic()[p];
+      n[1] += (ep[4 * p] != 0 or ep[4 * p + 1] != 0 or ep[4 * p + 2] != 0 or ep[4 * p + 3] != 0);
+      n[2] += 1;
+    }
+  }
+  MPI_Allreduce(MPI_IN_PLACE, n.data(), 3, MPI_DOUBLE, MPI_SUM, _mesh->comm());
+  return {n[0] / std::max(n[2], 1.0), n[1] / std::max(n[2], 1.0)};
 }
 
 std::vector<double> HopperModel::cell_heights() const

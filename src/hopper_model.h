@@ -19,6 +19,20 @@
 
 namespace hopper
 {
+namespace plasticity
+{
+class MaterialPoints;
+}
+
+/// The Mohr-Coulomb model's constants ([model] material = "mohr_coulomb");
+/// E and c come cell by cell from the material state.
+struct PlasticSettings
+{
+  double nu = 0.3;
+  double phi = 0;           // friction angle (rad), tan(phi) = m
+  double psi = 0;           // dilatancy angle (rad)
+  double tension_cutoff = 1; // tensile strength / apex c cot(phi)
+};
 
 /// Forces on the powder (N per metre of depth), x and y components.
 struct Reactions
@@ -49,6 +63,33 @@ class HopperModel
 {
 public:
   HopperModel(const HopperMesh& mesh, const Case& c);
+  ~HopperModel();
+
+  // --- Mohr-Coulomb plasticity (plastic() only) ----------------------------
+  // The stress is the return mapping's at the material points, incremental
+  // from the committed state (src/plasticity/material_points.h). Cells that
+  // become active are placed stress free (place_cells); a converged layer
+  // is committed (commit_state).
+  bool plastic() const { return static_cast<bool>(_points); }
+  /// E (= Ex) and the cohesion of every active cell, from the material
+  /// state; `elastic`: no return mapping (the fixed point's predictor).
+  void set_plastic_parameters(bool elastic = false);
+  /// New powder: stress free in the current displacement.
+  void place_cells(const std::vector<std::int32_t>& cells);
+  void commit_state();
+  const plasticity::MaterialPoints& points() const { return *_points; }
+  /// Largest yield excess of the committed state over the owned powder
+  /// cells, relative to the stress scale (round-off when admissible).
+  double max_yield_excess() const;
+  /// Fraction of the powder's material points that yielded in the last
+  /// committed step, and that ever yielded.
+  std::array<double, 2> plastic_fractions() const;
+  /// Per cell (DG0, for output): equivalent plastic strain
+  /// sqrt(2/3 e_p:e_p) (cell mean), 1 where a point yielded in the last
+  /// committed step, the accumulated plastic multiplier (cell mean).
+  std::shared_ptr<const dolfinx::fem::Function<T>> plastic_strain() const { return _plastic_strain; }
+  std::shared_ptr<const dolfinx::fem::Function<T>> yield_flag() const { return _yield_flag; }
+  std::shared_ptr<const dolfinx::fem::Function<T>> plastic_multiplier() const { return _multiplier; }
 
   /// Cells (local indices) that hold powder; all others are inactive, their
   /// dofs pinned at zero and left out of every integral.
@@ -123,6 +164,14 @@ private:
       _bc_walls, _bc_inactive;
   std::unique_ptr<NonlinearProblem> _problem;
   std::unique_ptr<dolfinx::fem::Expression<T>> _stress_expression, _sigma_zz_expression; // made once
+
+  // Plasticity (null when elastic).
+  PlasticSettings _plastic_settings;
+  std::unique_ptr<plasticity::MaterialPoints> _points;
+  std::shared_ptr<dolfinx::fem::Function<T>> _point_stress, _point_tangent, _plastic_strain,
+      _yield_flag, _multiplier;
+  std::shared_ptr<dolfinx::fem::Form<T>> _load;
+  void update_plastic_fields();
 };
 
 } // namespace hopper

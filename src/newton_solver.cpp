@@ -317,6 +317,21 @@ NonlinearProblem::~NonlinearProblem()
 
 const dl::la::Vector<T>& NonlinearProblem::raw_residual()
 {
+  if (_state_update)
+  {
+    dl::common::Timer t("hopper: material point update");
+    _u->x()->scatter_fwd();
+    try
+    {
+      _state_update();
+    }
+    catch (const std::invalid_argument&)
+    {
+      std::fill(_b.mutable_array().begin(), _b.mutable_array().end(), NAN);
+      mark_modified(_b_petsc);
+      return _b;
+    }
+  }
   dl::common::Timer t("hopper: assemble residual");
   std::fill(_b.mutable_array().begin(), _b.mutable_array().end(), 0.0);
   dl::fem::assemble_vector<T>(_b.mutable_array(), *_F);
@@ -358,16 +373,24 @@ NewtonReport NonlinearProblem::solve(LinearSolver& solver,
   NewtonReport report;
   auto& u = *_u->x();
 
-  // The load scale ||F(0)||: the residual of the zero field (forces only).
-  std::copy(u.array().begin(), u.array().end(),
-            _u_trial.mutable_array().begin());
-  std::fill(u.mutable_array().begin(), u.mutable_array().end(), 0.0);
-  raw_residual();
+  // The load scale: ||L||, or ||F(0)||, the residual of the zero field
+  // (forces only), on the free dofs.
+  if (_load)
+  {
+    std::fill(_b.mutable_array().begin(), _b.mutable_array().end(), 0.0);
+    dl::fem::assemble_vector<T>(_b.mutable_array(), *_load);
+    _b.scatter_rev(std::plus<T>());
+  }
+  else
+  {
+    std::copy(u.array().begin(), u.array().end(), _u_trial.mutable_array().begin());
+    std::fill(u.mutable_array().begin(), u.mutable_array().end(), 0.0);
+    raw_residual();
+    std::copy(_u_trial.array().begin(), _u_trial.array().end(), u.mutable_array().begin());
+  }
   dl::fem::set_bc<T>(_b.mutable_array(), _bcs, 0.0); // forces only
   mark_modified(_b_petsc);
   VecNorm(_b_petsc, NORM_2, &report.reference_norm);
-  std::copy(_u_trial.array().begin(), _u_trial.array().end(),
-            u.mutable_array().begin());
 
   // Newton increments are then homogeneous at constrained dofs.
   dl::fem::set_bc<T>(u.mutable_array(), _bcs);
@@ -405,7 +428,20 @@ NewtonReport NonlinearProblem::solve(LinearSolver& solver,
     assemble_jacobian();
     try
     {
-      solver.solve(_A.mat(), _du_petsc, _b_petsc);
+      try
+      {
+        solver.solve(_A.mat(), _du_petsc, _b_petsc);
+      }
+      catch (const LinearSolveError& e)
+      {
+        // (a poor solution of a solve that ran: ill-conditioned, or singular)
+        if (!_tangent_fallback or !std::isfinite(e.relative_residual))
+          throw;
+        _tangent_fallback();
+        assemble_jacobian();
+        solver.solve(_A.mat(), _du_petsc, _b_petsc);
+        ++report.regularised_iterations;
+      }
     }
     catch (const LinearSolveError& e)
     {

@@ -14,6 +14,7 @@
 #include <dolfinx/fem/Function.h>
 #include <dolfinx/la/Vector.h>
 #include <dolfinx/la/petsc.h>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -69,6 +70,7 @@ struct NewtonReport
   /// rigid mode). The only failure that may mean "no equilibrium".
   bool singular = false;
   bool linear_solver_failed = false; // any other failed linear solve: never physics
+  int regularised_iterations = 0;    // solved with the fallback tangent
 };
 
 /// F(u; v) = 0 with Dirichlet conditions. The Jacobian's sparsity follows
@@ -93,11 +95,32 @@ public:
   /// these are the reactions (force of the support on the body).
   const dolfinx::la::Vector<T>& raw_residual();
 
+  /// Coefficients that follow u (an elastoplastic state): `update` is called
+  /// before every residual assembly, with u's ghost values current, and
+  /// writes what F and J read. It may throw std::invalid_argument for a
+  /// state that cannot be evaluated (a non-finite trial stress): the
+  /// residual is then NaN.
+  void set_state_update(std::function<void()> update) { _state_update = std::move(update); }
+  /// The load alone, L(v) (F(u; v) = internal(u; v) - L(v)): its norm is
+  /// the reference of the relative tolerance. Without it F(0) is used,
+  /// which is -L for the elastic forms but not when F depends on a state.
+  void set_load(std::shared_ptr<const dolfinx::fem::Form<T>> load) { _load = std::move(load); }
+  /// A singular tangent that is not a singular problem (a perfectly
+  /// plastic point at the apex of its yield surface has no stiffness at
+  /// all): `regularise` rewrites the tangent coefficients to a regular one
+  /// (e.g. blended with the elastic tangent) for one retry of the solve;
+  /// the next residual evaluation restores the consistent tangent.
+  void set_tangent_fallback(std::function<void()> regularise)
+  {
+    _tangent_fallback = std::move(regularise);
+  }
+
 private:
   double assemble_residual();  // with BC rows, returns ||F||
   void assemble_jacobian();
 
-  std::shared_ptr<const dolfinx::fem::Form<T>> _F, _J;
+  std::shared_ptr<const dolfinx::fem::Form<T>> _F, _J, _load;
+  std::function<void()> _state_update, _tangent_fallback;
   std::shared_ptr<dolfinx::fem::Function<T>> _u;
   BCs _bcs;
   dolfinx::la::Vector<T> _b, _du, _u_trial;

@@ -37,7 +37,7 @@ PowderLaws::PowderLaws(HopperModel& model, const Material& m,
        {expression_material_laws_rho_new, expression_material_laws_Ex_new,
         expression_material_laws_Ey_new, expression_material_laws_clamped,
         expression_material_laws_s1_hist_new, expression_material_laws_cohesion,
-        expression_material_laws_K_ratio})
+        expression_material_laws_K_ratio, expression_material_laws_cohesion_now})
     _laws.push_back(df::create_expression<T>(*e, coefficients, constants, model.mesh()));
 }
 
@@ -141,6 +141,12 @@ void PowderLaws::update_history()
     h[d] = s1[d];
   }
   _model.material()._cohesion->interpolate(_laws[5], cells);
+}
+
+void PowderLaws::update_cohesion()
+{
+  dolfinx::common::Timer timer("hopper: property update");
+  _model.material()._cohesion->interpolate(_laws[7], _model.powder_cells());
 }
 
 void PowderLaws::update_K()

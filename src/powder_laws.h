@@ -37,6 +37,10 @@ public:
   void restart();
   /// s1_hist = max(s1_hist, s1) and the cohesion, on the active cells.
   void update_history();
+  /// The cohesion of a consolidating cell, c(max(s1_hist, s1 of the current
+  /// stress)), on the active cells: the strength the elastoplastic filling
+  /// uses within a layer (its fixed point moves it with rho and E).
+  void update_cohesion();
   /// K = s_h/s_v of the current stress, on the active cells.
   void update_K();
 

@@ -121,6 +121,7 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
             {"material", c.material.file.string()},
             {"mpi_ranks", r.mpi_ranks},
             {"formulation", c.model.formulation},
+            {"constitutive_model", c.model.material},
             {"degree", c.model.degree},
             {"walls", to_string(c.walls.condition)},
             {"filling", {{"layers", c.filling.layers},
@@ -163,6 +164,19 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
                          {"cohesion_range", r.filled.cohesion_range},
                          {"mean_density", r.filled.mean_density}};
   s["wall"] = r.wall;
+  if (c.model.plastic())
+  {
+    const LayerRecord& last = r.filling.layers.back();
+    s["end_of_filling"]["plasticity"]
+        = {{"model", "mohr_coulomb"},
+           {"friction_angle_deg", c.material.friction_angle_deg()},
+           {"dilatancy_angle_deg", c.material.dilatancy_angle},
+           {"tension_cutoff_fraction_of_apex", c.material.tension_cutoff},
+           {"scheme", "incremental per layer, material laws by fixed point"},
+           {"max_yield_excess", last.max_yield_excess},
+           {"yielding_fraction_last_layer", last.yielding_fraction},
+           {"yielded_fraction", last.yielded_fraction}};
+  }
   if (r.opening)
   {
     const OpeningResult& o = *r.opening;
@@ -228,6 +242,12 @@ void print_report(MPI_Comm comm, const RunResult& r,
   fmt::print("  density {:.1f} .. {:.1f} kg/m3, E {:.3g} .. {:.3g} Pa\n", e.density_range[0],
              e.density_range[1], std::min(e.Ex_range[0], e.Ey_range[0]),
              std::max(e.Ex_range[1], e.Ey_range[1]));
+  if (const LayerRecord& last = r.filling.layers.back(); std::isfinite(last.max_yield_excess))
+  {
+    fmt::print("  Mohr-Coulomb: {:.1f} % of the material points have yielded ({:.1f} % in the "
+               "last layer); largest yield excess {:.1e} (relative)\n",
+               100 * last.yielded_fraction, 100 * last.yielding_fraction, last.max_yield_excess);
+  }
   if (r.wall.K_straight_wall_mean)
     fmt::print("  wall K {:.2f} .. {:.2f} (straight wall mean {:.3f})\n", r.wall.K_range_wall[0],
                r.wall.K_range_wall[1], *r.wall.K_straight_wall_mean);

@@ -183,6 +183,9 @@ void FieldWriter::write(const HopperModel& model, double time)
         model.active_flag().get(), m.s1_hist().get(), m.cohesion().get(), m.K_ratio().get(),
         model.failure().get(), model.sigma_zz().get()})
     _file->write_function(*f, time);
+  if (model.plastic())
+    for (const auto& f : {model.plastic_strain(), model.yield_flag(), model.plastic_multiplier()})
+      _file->write_function(*f, time);
 }
 
 void write_text(const fs::path& file, const std::string& text)

@@ -1,15 +1,19 @@
 #!/usr/bin/env python3
 """All pictures of a `hopper run` results directory in one Python process
 (matplotlib is imported once): wall_pressure.png, and after an opening
-final_state.png and filled_state.png.
+final_state.png and filled_state.png; after an elastoplastic filling
+filled_state.png and plastic_zones.png.
 
     python3 scripts/plot_run.py results/case1
 """
 import sys
 from pathlib import Path
 
+import json
+
 import plot_filled_state
 import plot_final_state
+import plot_plastic_zones
 import plot_wall_profile
 
 
@@ -17,8 +21,10 @@ def main(run_dir):
     run = Path(run_dir)
     plot_wall_profile.main(run)
     if (run / "final_state.csv").exists():
-        plot_final_state.main(run)
+        if "opening" in json.loads((run / "summary.json").read_text()):
+            plot_final_state.main(run)
         plot_filled_state.main(run)
+        plot_plastic_zones.main(run)
 
 
 if __name__ == "__main__":

@@ -68,13 +68,20 @@ void write_final_state(const HopperModel& model, const CellGraph& graph, const f
     return graph.gather(local);
   };
   const MaterialState& m = model.material();
-  const std::vector<std::vector<double>> fields
+  std::vector<std::vector<double>> fields
       = {gathered(*model.failure()), gathered(*m.s1_hist()), gathered(*m.rho()),
          gathered(*m.cohesion())};
+  std::string header = "x0,y0,x1,y1,x2,y2,fallen,failure_indicator,s1_hist,rho,cohesion";
+  if (model.plastic()) // the plastic zones (scripts/plot_plastic_zones.py)
+  {
+    fields.push_back(gathered(*model.plastic_strain()));
+    fields.push_back(gathered(*model.yield_flag()));
+    header += ",plastic_strain,yielding";
+  }
   if (dolfinx::MPI::rank(model.mesh()->comm()) != 0)
     return;
   std::ostringstream out;
-  out << "x0,y0,x1,y1,x2,y2,fallen,failure_indicator,s1_hist,rho,cohesion\n";
+  out << header << "\n";
   const auto& cells = graph.cells();
   for (std::size_t c = 0; c < cells.size(); ++c)
   {
@@ -165,6 +172,9 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
   run.filled = measure_filled_state(model, run.filling.reactions(), c.model.gravity);
   run.wall = write_wall_profile(comm, wall_profile(model), c.geometry, c.walls.mu(),
                                 c.model.gravity, run.filled.mean_density, results.path());
+
+  if (model.plastic() and !c.opening.enabled) // the plastic zones of the filled state
+    write_final_state(model, CellGraph(model), results.path() / "final_state.csv");
 
   // 4. Opening: the gate goes, failed cells fall, the verdict.
   if (c.opening.enabled)

@@ -57,6 +57,45 @@ std::vector<WallProfilePoint> wall_profile(HopperModel& model)
   return sorted;
 }
 
+namespace
+{
+/// FE converging-wall pressure against EN 1991-4 (6.3, wedge) at the same
+/// height, over the middle half of the converging wall.
+std::optional<WallSummary::JanssenComparison>
+compare_with_en1991(const std::vector<WallProfilePoint>& profile, const Geometry& g,
+                    double gravity, double rho, double mu, double K, double p_vft)
+{
+  const analytic::HopperPressureProfile en = analytic::en1991_hopper_filling(
+      analytic::ChannelShape::plane, g.half_angle_deg(), g.width, g.outlet_width, rho, gravity,
+      mu, K, p_vft, 200);
+  auto normal_at = [&](double h)
+  {
+    const auto& q = en.points; // ordered from the outlet up
+    for (std::size_t i = 1; i < q.size(); ++i)
+      if (h <= q[i].height)
+      {
+        const double t = (h - q[i - 1].height) / (q[i].height - q[i - 1].height);
+        return (1 - t) * q[i - 1].normal + t * q[i].normal;
+      }
+    return q.back().normal;
+  };
+  double worst = 0, sum = 0;
+  int count = 0;
+  for (const auto& p : profile)
+    if (p.part == WALL_CONVERGING and p.y > 0.25 * g.height_converging
+        and p.y < 0.75 * g.height_converging)
+    {
+      const double ratio = p.sigma_n / normal_at(p.y);
+      worst = std::max(worst, std::abs(ratio - 1));
+      sum += ratio;
+      ++count;
+    }
+  if (count == 0 or en.points.size() < 2)
+    return std::nullopt;
+  return WallSummary::JanssenComparison{sum / count, worst, count};
+}
+} // namespace
+
 WallSummary write_wall_profile(MPI_Comm comm, const std::vector<WallProfilePoint>& profile,
                                const Geometry& g, double mu, double gravity,
                                double mean_density, const std::filesystem::path& dir)
@@ -122,8 +161,17 @@ WallSummary write_wall_profile(MPI_Comm comm, const std::vector<WallProfilePoint
         }
       if (count > 0)
         w.janssen_straight_wall = WallSummary::JanssenComparison{sum / count, worst, count};
+      w.en1991_converging_wall = compare_with_en1991(profile, g, gravity, mean_density, mu,
+                                                     K_fe, janssen.vertical_stress(g.height_straight));
     }
   }
+  for (const auto& p : profile)
+    if (p.part == WALL_STRAIGHT and !(p.sigma_n > 0) and p.y < g.height() - g.width)
+    {
+      auto& r = w.straight_wall_separated;
+      r = r ? std::array<double, 2>{std::min((*r)[0], p.y), std::max((*r)[1], p.y)}
+            : std::array<double, 2>{p.y, p.y};
+    }
   write_text(dir / "janssen.csv", jcsv.str());
   return w;
 }
@@ -137,6 +185,13 @@ void to_json(nlohmann::json& j, const WallSummary& w)
     j["janssen_straight_wall"] = {{"mean_ratio_fe_to_janssen", c->mean_ratio_fe_to_janssen},
                                   {"max_deviation", c->max_deviation},
                                   {"points", c->points}};
+  if (const auto& c = w.en1991_converging_wall)
+    j["en1991_converging_wall"] = {{"mean_ratio_fe_to_en1991", c->mean_ratio_fe_to_janssen},
+                                   {"max_deviation", c->max_deviation},
+                                   {"points", c->points},
+                                   {"window", "middle half of the converging wall's height"}};
+  if (const auto& r = w.straight_wall_separated)
+    j["straight_wall_separated_m"] = {{"lowest", (*r)[0]}, {"highest", (*r)[1]}};
 }
 
 } // namespace hopper

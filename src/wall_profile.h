@@ -42,12 +42,21 @@ struct WallSummary
     int points;
   };
   std::optional<JanssenComparison> janssen_straight_wall; // none without wall friction
+  /// EN 1991-4 filling pressures on the converging wall (with the FE's K and
+  /// mean density, p_vft from Janssen at the transition), over its middle
+  /// half (a quarter of its height away from the gate and the transition).
+  std::optional<JanssenComparison> en1991_converging_wall;
+  /// Heights (m) of the lowest and highest straight-wall cell below the top
+  /// width that the powder has left (no contact pressure; the top surface
+  /// presses on nothing, so it is left out); none if it presses everywhere.
+  std::optional<std::array<double, 2>> straight_wall_separated;
 };
 
 /// Write wall_profile.csv and janssen.csv into `dir` (rank 0) and summarise:
 /// K ranges, the FE K and mean density used for Janssen, and the
 /// FE/Janssen ratio on the straight wall below one width from the top and
-/// half a width above the transition (empty on other ranks).
+/// half a width above the transition, and against EN 1991-4 on the
+/// converging wall (empty on other ranks).
 WallSummary write_wall_profile(MPI_Comm comm, const std::vector<WallProfilePoint>& profile,
                                const Geometry& geometry, double wall_friction, double gravity,
                                double mean_density, const std::filesystem::path& dir);

@@ -317,6 +317,7 @@ NonlinearProblem::~NonlinearProblem()
 
 const dl::la::Vector<T>& NonlinearProblem::raw_residual()
 {
+  bool state_failed = false;
   if (_state_update)
   {
     dl::common::Timer t("hopper: material point update");
@@ -327,15 +328,15 @@ const dl::la::Vector<T>& NonlinearProblem::raw_residual()
     }
     catch (const std::invalid_argument&)
     {
-      std::fill(_b.mutable_array().begin(), _b.mutable_array().end(), NAN);
-      mark_modified(_b_petsc);
-      return _b;
+      state_failed = true; // on this rank: the NaN reaches all through the norm
     }
   }
   dl::common::Timer t("hopper: assemble residual");
   std::fill(_b.mutable_array().begin(), _b.mutable_array().end(), 0.0);
   dl::fem::assemble_vector<T>(_b.mutable_array(), *_F);
-  _b.scatter_rev(std::plus<T>());
+  _b.scatter_rev(std::plus<T>()); // collective: every rank gets here
+  if (state_failed)
+    std::fill(_b.mutable_array().begin(), _b.mutable_array().end(), NAN);
   // _b_petsc wraps this memory: PETSc must forget its cached norms.
   mark_modified(_b_petsc);
   return _b;

@@ -84,6 +84,7 @@ struct FillSummary
   std::vector<int> fixed_point_iterations;
   Reactions R;
   double rho_max, s1_hist_sum;
+  double yielded_fraction = 0; // plasticity only
 };
 
 FillSummary fill_on(MPI_Comm comm, const Case& c, const std::filesystem::path& msh)
@@ -96,6 +97,8 @@ FillSummary fill_on(MPI_Comm comm, const Case& c, const std::filesystem::path& m
   for (const auto& r : records)
     s.fixed_point_iterations.push_back(r.fixed_point_iterations);
   s.R = records.back().reactions;
+  if (model.plastic())
+    s.yielded_fraction = records.back().yielded_fraction;
   // Owned cells only: DG0 arrays hold no ghosts with GhostMode::none.
   auto rho = model.material().rho()->x()->array();
   auto h = model.material().s1_hist()->x()->array();
@@ -133,4 +136,33 @@ TEST(ParallelFilling, DistributedFillingMatchesSerial)
   }
   EXPECT_NEAR(dist.rho_max, serial.rho_max, 1e-9 * serial.rho_max);
   EXPECT_NEAR(dist.s1_hist_sum, serial.s1_hist_sum, 1e-8 * serial.s1_hist_sum);
+}
+
+TEST(ParallelFilling, DistributedPlasticFillingMatchesSerial)
+{
+  // The elastoplastic fill (material points per rank, their coefficients on
+  // each rank's cells) on 2 ranks against 1: the same fixed point, the same
+  // supports, and the same material points yield.
+  REQUIRE_RANKS(2);
+  Case c = test::coarse_case1();
+  c.filling.layers = 3;
+  c.model.formulation = "plane_strain";
+  c.model.material = "mohr_coulomb";
+  c.walls.theta = 0;
+  c.opening.enabled = false;
+  const auto msh = test::hopper_msh(MPI_COMM_WORLD, c, "parallel_plastic_filling");
+  const FillSummary dist = fill_on(MPI_COMM_WORLD, c, msh);
+  const FillSummary serial = fill_on(MPI_COMM_SELF, c, msh);
+  EXPECT_EQ(dist.fixed_point_iterations, serial.fixed_point_iterations);
+  const double W = serial.R.weight;
+  EXPECT_NEAR(dist.R.weight, W, 1e-9 * W);
+  for (int k = 0; k < 2; ++k)
+  {
+    EXPECT_NEAR(dist.R.gate[k], serial.R.gate[k], 1e-7 * W);
+    EXPECT_NEAR(dist.R.wall_converging[k], serial.R.wall_converging[k], 1e-7 * W);
+  }
+  EXPECT_NEAR(dist.rho_max, serial.rho_max, 1e-9 * serial.rho_max);
+  EXPECT_NEAR(dist.s1_hist_sum, serial.s1_hist_sum, 1e-7 * serial.s1_hist_sum);
+  EXPECT_GT(serial.yielded_fraction, 0.0);
+  EXPECT_DOUBLE_EQ(dist.yielded_fraction, serial.yielded_fraction);
 }

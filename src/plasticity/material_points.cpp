@@ -95,15 +95,18 @@ void MaterialPoints::set_cell(std::int32_t cell, const Elastic& el, const MohrCo
   _mc[cell] = mc;
 }
 
+std::size_t MaterialPoints::update_all()
+{
+  std::vector<std::int32_t> all(_num_cells);
+  std::iota(all.begin(), all.end(), 0);
+  return update(all);
+}
+
 std::size_t MaterialPoints::update(std::span<const std::int32_t> cells)
 {
-  if (cells.empty())
-  {
-    _updated.resize(_num_cells);
-    std::iota(_updated.begin(), _updated.end(), 0);
-  }
-  else
-    _updated.assign(cells.begin(), cells.end());
+  _updated.assign(cells.begin(), cells.end());
+  if (_updated.empty())
+    return 0;
   const std::size_t per_cell = static_cast<std::size_t>(_npts) * 4;
   Table values{std::vector<double>(_updated.size() * per_cell), per_cell};
   _strain->eval(std::span<const std::int32_t>(_updated), values);

@@ -57,10 +57,13 @@ public:
   void set_elastic(bool elastic) { _elastic_only = elastic; }
 
   /// Evaluate the strain of the current displacement at the points of
-  /// `cells` (all cells when empty), run the return mapping there, and write
-  /// the stress and tangent coefficients. Returns the number of plastic
-  /// points. Throws std::invalid_argument for a non-finite trial stress.
-  std::size_t update(std::span<const std::int32_t> cells = {});
+  /// `cells` (a rank may have none), run the return mapping there, and
+  /// write the stress and tangent coefficients. Returns the number of
+  /// plastic points. Throws std::invalid_argument for a non-finite trial
+  /// stress.
+  std::size_t update(std::span<const std::int32_t> cells);
+  /// update() on every cell (local and ghost).
+  std::size_t update_all();
 
   /// Accept the current state (after a converged solve) for the same cells.
   void commit();

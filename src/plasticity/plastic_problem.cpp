@@ -24,14 +24,6 @@ namespace
 /// Weight of the elastic tangent in the fallback for a singular tangent.
 constexpr double kTangentBlend = 1e-3;
 
-/// Row-major 2D view for Expression::eval.
-struct Table
-{
-  std::vector<double> data;
-  std::size_t cols = 0;
-  double& operator()(std::size_t i, std::size_t j) { return data[i * cols + j]; }
-};
-
 void mark_modified(Vec v)
 {
   PetscScalar* a;
@@ -75,7 +67,7 @@ PlasticProblem::PlasticProblem(
     const MohrCoulomb& material,
     std::shared_ptr<const dl::mesh::MeshTags<std::int32_t>> load_facets)
     : _mesh(mesh), _load_facets(load_facets), _degree(degree),
-      _npts(degree == 1 ? 1 : 3), _el(elastic), _mc(material)
+      _el(elastic), _mc(material)
 {
   if (degree != 1 and degree != 2)
     throw std::invalid_argument("PlasticProblem: degree must be 1 or 2");
@@ -117,56 +109,14 @@ PlasticProblem::PlasticProblem(
   _J = make(p1 ? form_plasticity_J_p1 : form_plasticity_J_p2);
   _Fext = make(p1 ? form_plasticity_Fext_p1 : form_plasticity_Fext_p2);
   _Jel = make(p1 ? form_plasticity_Jel_p1 : form_plasticity_Jel_p2);
-  _strain = std::make_unique<df::Expression<T>>(df::create_expression<T>(
-      *(p1 ? expression_plasticity_strain_p1 : expression_plasticity_strain_p2),
-      {{"u" + k, _u}}, {}, _mesh));
-
-  // Material points: those of the expression, which forms/plasticity.py
-  // takes from the rule the P2 forms are integrated with.
-  const auto [X, xshape] = _strain->X();
-  if (static_cast<int>(xshape[0]) != _npts)
-    throw std::runtime_error("PlasticProblem: the strain expression has "
-                             + std::to_string(xshape[0]) + " points, expected "
-                             + std::to_string(_npts));
-  if (p1)
-    _vinv = {1.0};
-  else
-  {
-    // V_qj = phi_j(X_q) for the DG1 (P1) basis 1 - x - y, x, y; nodal
-    // values = V^-1 (point values).
-    double V[3][3];
-    for (int q = 0; q < 3; ++q)
-    {
-      const double x = X[2 * q], y = X[2 * q + 1];
-      V[q][0] = 1 - x - y;
-      V[q][1] = x;
-      V[q][2] = y;
-    }
-    const double det = V[0][0] * (V[1][1] * V[2][2] - V[1][2] * V[2][1])
-                       - V[0][1] * (V[1][0] * V[2][2] - V[1][2] * V[2][0])
-                       + V[0][2] * (V[1][0] * V[2][1] - V[1][1] * V[2][0]);
-    _vinv.resize(9);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-      {
-        // inverse = adjugate / det: inv[i][j] = cofactor(j, i) / det
-        const int r0 = (j + 1) % 3, r1 = (j + 2) % 3, c0 = (i + 1) % 3, c1 = (i + 2) % 3;
-        _vinv[3 * i + j] = (V[r0][c0] * V[r1][c1] - V[r0][c1] * V[r1][c0]) / det;
-      }
-  }
-
-  auto cmap = _mesh->topology().index_map(2);
-  _num_cells = cmap->size_local() + cmap->num_ghosts();
-  const std::size_t np = static_cast<std::size_t>(_num_cells) * _npts;
-  _sigma_n.assign(4 * np, 0.0);
-  _eps_n.assign(4 * np, 0.0);
-  _ep_n.assign(4 * np, 0.0);
-  _sigma.assign(4 * np, 0.0);
-  _eps.assign(4 * np, 0.0);
-  _dep.assign(4 * np, 0.0);
-  _ctan.assign(16 * np, 0.0);
-  _plastic.assign(np, 0);
-  _region.assign(np, 0);
+  // Material points: those of the strain expression, which
+  // forms/plasticity.py takes from the rule the P2 forms are integrated with.
+  _points = std::make_unique<MaterialPoints>(
+      std::make_unique<df::Expression<T>>(df::create_expression<T>(
+          *(p1 ? expression_plasticity_strain_p1 : expression_plasticity_strain_p2),
+          {{"u" + k, _u}}, {}, _mesh)),
+      _stress, _tangent);
+  _points->set_uniform(_el, _mc);
 
   _b = std::make_unique<dl::la::Vector<T>>(_V->dofmap()->index_map, _V->dofmap()->index_map_bs());
   _du = std::make_unique<dl::la::Vector<T>>(_V->dofmap()->index_map, _V->dofmap()->index_map_bs());
@@ -188,65 +138,7 @@ void PlasticProblem::set_material(const MohrCoulomb& mc)
 {
   mc.validate();
   _mc = mc;
-}
-
-void PlasticProblem::write_coefficient(const std::vector<double>& values, int ncomp,
-                                       df::Function<T>& f)
-{
-  auto x = f.x()->mutable_array();
-  auto dofmap = f.function_space()->dofmap();
-  const int bs = dofmap->bs();
-  if (bs != ncomp)
-    throw std::runtime_error("PlasticProblem: coefficient block size mismatch");
-  for (std::int32_t c = 0; c < _num_cells; ++c)
-  {
-    auto dofs = dofmap->cell_dofs(c);
-    const double* v = values.data() + static_cast<std::size_t>(c) * _npts * ncomp;
-    for (std::size_t j = 0; j < dofs.size(); ++j)
-      for (int i = 0; i < ncomp; ++i)
-      {
-        double s = 0;
-        for (int q = 0; q < _npts; ++q)
-          s += _vinv[j * _npts + q] * v[q * ncomp + i];
-        x[dofs[j] * bs + i] = s;
-      }
-  }
-}
-
-std::size_t PlasticProblem::update_state()
-{
-  std::vector<std::int32_t> cells(_num_cells);
-  std::iota(cells.begin(), cells.end(), 0);
-  Table values{std::vector<double>(static_cast<std::size_t>(_num_cells) * _npts * 4), 
-               static_cast<std::size_t>(_npts) * 4};
-  _strain->eval(std::span<const std::int32_t>(cells), values);
-  std::copy(values.data.begin(), values.data.end(), _eps.begin());
-  std::size_t plastic = 0;
-  const std::size_t np = _eps.size() / 4;
-  for (std::size_t p = 0; p < np; ++p)
-  {
-    Vec4 sn, de;
-    for (int i = 0; i < 4; ++i)
-    {
-      sn[i] = _sigma_n[4 * p + i];
-      de[i] = _eps[4 * p + i] - _eps_n[4 * p + i];
-    }
-    de[2] = 0.0; // plane strain
-    const Result r = update(sn, de, _el, _mc);
-    for (int i = 0; i < 4; ++i)
-    {
-      _sigma[4 * p + i] = r.stress[i];
-      _dep[4 * p + i] = r.plastic_strain[i];
-      for (int j = 0; j < 4; ++j)
-        _ctan[16 * p + 4 * i + j] = r.tangent[i][j];
-    }
-    _plastic[p] = r.region != Region::elastic;
-    _region[p] = static_cast<signed char>(r.region);
-    plastic += _plastic[p];
-  }
-  write_coefficient(_sigma, 4, *_stress);
-  write_coefficient(_ctan, 16, *_tangent);
-  return plastic;
+  _points->set_uniform(_el, _mc);
 }
 
 double PlasticProblem::reaction_norm()
@@ -292,8 +184,9 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
   StepReport rep;
   MPI_Comm comm = _mesh->comm();
   auto& u = *_u->x();
+  const int npts = _points->points_per_cell();
   const double np_global = sum_over_ranks(comm, static_cast<double>(
-      _mesh->topology().index_map(2)->size_local() * _npts));
+      _mesh->topology().index_map(2)->size_local() * npts));
 
   // Load scale: the external load on the free dofs.
   std::fill(_b->mutable_array().begin(), _b->mutable_array().end(), 0.0);
@@ -306,10 +199,10 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
   std::size_t plastic = 0;
   auto indicators = [&]
   {
-    const std::int32_t owned = _mesh->topology().index_map(2)->size_local() * _npts;
+    const std::int32_t owned = _mesh->topology().index_map(2)->size_local() * npts;
     std::size_t n = 0;
     for (std::int32_t p = 0; p < owned; ++p)
-      n += _plastic[p];
+      n += _points->plastic()[p];
     rep.plastic_fraction = sum_over_ranks(comm, static_cast<double>(n)) / np_global;
     double m = 0;
     auto a = u.array();
@@ -325,7 +218,7 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
     u.scatter_fwd();
     try
     {
-      plastic = update_state();
+      plastic = _points->update_all();
     }
     catch (const std::invalid_argument&)
     {
@@ -389,7 +282,7 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
     {
       std::cout << "\n    regions:";
       std::vector<int> hist(12, 0);
-      for (auto g : _region)
+      for (auto g : _points->region())
         ++hist[g];
       for (int i = 0; i < 12; ++i)
         if (hist[i])
@@ -399,9 +292,9 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
     }
     return r;
   };
-  std::vector<signed char> region_prev = _region;
-  std::vector<char> plastic_prev = _plastic;
-  std::vector<int> flips(_plastic.size(), 0);
+  std::vector<signed char> region_prev = _points->region();
+  std::vector<char> plastic_prev = _points->plastic();
+  std::vector<int> flips(plastic_prev.size(), 0);
   const Mat4 Ce = elastic_matrix(_el);
   std::vector<double> ctan_used;
   const int chatter_flips = settings.chatter_flips;
@@ -429,7 +322,7 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
       return finish(rep);
     }
     // The tangent: consistent, but elastic at chattering points.
-    ctan_used = _ctan;
+    ctan_used = _points->tangent();
     if (chatter_flips > 0)
     {
       int n = 0;
@@ -443,7 +336,7 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
         }
       rep.chattering_points = std::max(rep.chattering_points, n);
       if (n > 0)
-        write_coefficient(ctan_used, 16, *_tangent);
+        _points->write_tangent(ctan_used);
     }
     assemble_jacobian(*_J);
     try
@@ -472,7 +365,7 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
           for (int j = 0; j < 4; ++j)
             blended[16 * p + 4 * i + j]
                 = (1 - kTangentBlend) * ctan_used[16 * p + 4 * i + j] + kTangentBlend * Ce[i][j];
-      write_coefficient(blended, 16, *_tangent);
+      _points->write_tangent(blended);
       assemble_jacobian(*_J);
       try
       {
@@ -514,17 +407,17 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
       best = step(best_alpha);
     norm = best;
     for (std::size_t p = 0; p < flips.size(); ++p)
-      flips[p] += _plastic[p] != plastic_prev[p];
-    plastic_prev = _plastic;
+      flips[p] += _points->plastic()[p] != plastic_prev[p];
+    plastic_prev = _points->plastic();
     if (settings.verbose)
     {
       std::size_t sw = 0;
-      for (std::size_t p = 0; p < _region.size(); ++p)
-        sw += _region[p] != region_prev[p];
+      for (std::size_t p = 0; p < region_prev.size(); ++p)
+        sw += _points->region()[p] != region_prev[p];
       std::cout << " [a=" << best_alpha << " sw=" << sw << (blended_now ? " B" : "")
                 << " chat=" << rep.chattering_points;
       std::cout << "]";
-      region_prev = _region;
+      region_prev = _points->region();
     }
   }
 }
@@ -533,10 +426,7 @@ void PlasticProblem::commit()
 {
   std::copy(_u->x()->array().begin(), _u->x()->array().end(),
             _u_n->x()->mutable_array().begin());
-  _sigma_n = _sigma;
-  _eps_n = _eps;
-  for (std::size_t i = 0; i < _ep_n.size(); ++i)
-    _ep_n[i] += _dep[i];
+  _points->commit();
 }
 
 void PlasticProblem::rollback()
@@ -549,7 +439,7 @@ double PlasticProblem::reaction(const std::vector<std::int32_t>& dofs)
 {
   std::fill(_b->mutable_array().begin(), _b->mutable_array().end(), 0.0);
   _u->x()->scatter_fwd();
-  update_state();
+  _points->update_all();
   df::assemble_vector<T>(_b->mutable_array(), *_F);
   _b->scatter_rev(std::plus<T>());
   const std::int32_t owned = _V->dofmap()->index_map->size_local() * _V->dofmap()->index_map_bs();
@@ -588,13 +478,15 @@ std::shared_ptr<df::Function<T>> PlasticProblem::solve_elastic(LinearSolver& sol
 
 double PlasticProblem::plastic_fraction_total() const
 {
-  const std::int32_t owned = _mesh->topology().index_map(2)->size_local() * _npts;
+  const std::int32_t owned
+      = _mesh->topology().index_map(2)->size_local() * _points->points_per_cell();
+  const std::vector<double>& ep = _points->plastic_strain();
   double n = 0;
   for (std::int32_t p = 0; p < owned; ++p)
   {
     double s = 0;
     for (int i = 0; i < 4; ++i)
-      s += std::abs(_ep_n[4 * p + i]);
+      s += std::abs(ep[4 * p + i]);
     n += s > 0;
   }
   MPI_Comm comm = _mesh->comm();
@@ -604,10 +496,11 @@ double PlasticProblem::plastic_fraction_total() const
 double PlasticProblem::max_yield_excess() const
 {
   double m = -INFINITY;
-  const std::size_t np = _sigma_n.size() / 4;
+  const std::vector<double>& sn = _points->committed_stress();
+  const std::size_t np = sn.size() / 4;
   for (std::size_t p = 0; p < np; ++p)
   {
-    const Vec4 s{_sigma_n[4 * p], _sigma_n[4 * p + 1], _sigma_n[4 * p + 2], _sigma_n[4 * p + 3]};
+    const Vec4 s{sn[4 * p], sn[4 * p + 1], sn[4 * p + 2], sn[4 * p + 3]};
     const YieldValues y = yield_values(s, _mc);
     m = std::max({m, y.mohr_coulomb, y.tension});
   }

@@ -20,6 +20,7 @@
 #pragma once
 
 #include "newton_solver.h"
+#include "plasticity/material_points.h"
 #include "plasticity/mohr_coulomb.h"
 
 #include <dolfinx/fem/Constant.h>
@@ -124,10 +125,10 @@ public:
   std::shared_ptr<dolfinx::fem::Function<T>> solve_elastic(LinearSolver& solver);
 
   // --- committed state at the material points (4 components each) ---------
-  std::size_t num_points() const { return _sigma_n.size() / 4; }
-  int points_per_cell() const { return _npts; }
-  const std::vector<double>& stress() const { return _sigma_n; }
-  const std::vector<double>& plastic_strain() const { return _ep_n; }
+  std::size_t num_points() const { return _points->committed_stress().size() / 4; }
+  int points_per_cell() const { return _points->points_per_cell(); }
+  const std::vector<double>& stress() const { return _points->committed_stress(); }
+  const std::vector<double>& plastic_strain() const { return _points->plastic_strain(); }
   /// Points whose accumulated plastic strain is non-zero.
   double plastic_fraction_total() const;
   /// Largest yield-function value (MC or cut-off) of the committed stresses,
@@ -135,11 +136,6 @@ public:
   double max_yield_excess() const;
 
 private:
-  /// Strains at the points for the current u; the return mapping per point;
-  /// writes the stress and tangent coefficients. Returns the plastic count.
-  std::size_t update_state();
-  void write_coefficient(const std::vector<double>& values, int ncomp,
-                         dolfinx::fem::Function<T>& f);
   double assemble_residual();      // BC rows = u - g, returns ||R||
   void assemble_jacobian(const dolfinx::fem::Form<T>& J);
   double reaction_norm();          // || raw residual at constrained dofs ||
@@ -147,22 +143,15 @@ private:
   std::shared_ptr<dolfinx::mesh::Mesh> _mesh;
   std::shared_ptr<const dolfinx::mesh::MeshTags<std::int32_t>> _load_facets;
   int _degree;
-  int _npts;
   Elastic _el;
   MohrCoulomb _mc;
   std::shared_ptr<const dolfinx::fem::FunctionSpace> _V, _S, _C;
   std::shared_ptr<dolfinx::fem::Function<T>> _u, _u_n, _stress, _tangent;
   std::shared_ptr<dolfinx::fem::Constant<T>> _gamma, _pressure, _E, _nu;
   std::shared_ptr<dolfinx::fem::Form<T>> _F, _J, _Fext, _Jel;
-  std::unique_ptr<dolfinx::fem::Expression<T>> _strain;
-  std::vector<double> _vinv;       // npts x npts: nodal = vinv * point values
+  /// The state at the material points (every cell, local and ghost).
+  std::unique_ptr<MaterialPoints> _points;
   BCs _bcs;
-  std::int32_t _num_cells = 0;
-  // Point state (num_cells * npts points).
-  std::vector<double> _sigma_n, _eps_n, _ep_n;          // committed
-  std::vector<double> _sigma, _eps, _ctan, _dep;        // current iterate
-  std::vector<char> _plastic;                           // current iterate
-  std::vector<signed char> _region;                     // current iterate (diagnostics)
   // Linear algebra.
   std::unique_ptr<dolfinx::la::Vector<T>> _b, _du;
   Vec _b_petsc = nullptr, _du_petsc = nullptr;

@@ -101,6 +101,9 @@ add_library(hopper_core STATIC
   src/report.cpp
   src/analytic_case.cpp
   src/plasticity/material_points.cpp
+  src/plasticity/plastic_problem.cpp
+  src/plasticity/limit_analysis.cpp
+  src/collapse.cpp
   ${FORMS_DIR}/equilibrium.c
   ${FORMS_DIR}/plastic_equilibrium.c
   ${FORMS_DIR}/plasticity.c
@@ -118,12 +121,10 @@ add_executable(hopper src/main.cpp)
 target_link_libraries(hopper PRIVATE hopper_core CLI11::CLI11)
 
 # --- Elastoplastic FE solver and limit-load benchmarks (plane strain) ------
-add_library(hopper_plastic_fe STATIC
-  src/plasticity/plastic_problem.cpp
-  src/plasticity/limit_analysis.cpp)
-target_include_directories(hopper_plastic_fe PUBLIC src ${FORMS_DIR})
-target_link_libraries(hopper_plastic_fe PUBLIC hopper_core hopper_plasticity)
-target_compile_options(hopper_plastic_fe PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>)
+# (in hopper_core, which the collapse analysis of the opening uses; this
+# target names them for the benchmark and its tests)
+add_library(hopper_plastic_fe INTERFACE)
+target_link_libraries(hopper_plastic_fe INTERFACE hopper_core hopper_plasticity)
 add_executable(plasticity_bench src/plasticity/plasticity_bench.cpp)
 target_link_libraries(plasticity_bench PRIVATE hopper_plastic_fe)
 

@@ -178,6 +178,7 @@ Case read_case(const std::filesystem::path& file)
 
   TableReader op = top.table("opening");
   c.opening.enabled = op.boolean("enabled", true);
+  c.opening.model = op.choice("model", "brittle", {"brittle", "collapse"});
   c.opening.unloading_factor = op.number("unloading_factor", 1.0, Range{1.0, 1e3, false, false});
   c.opening.clip_tension = op.boolean("clip_tension", false);
   // Decided below, with the formulation: "principal" is the default (and
@@ -226,11 +227,15 @@ Case read_case(const std::filesystem::path& file)
     if (c.filling.air)
       f.fail("unfilled", "= \"air\" is elastic only: unfilled cells have no strength; "
                          "use unfilled = \"inactive\" with material = \"mohr_coulomb\"");
-    if (c.opening.enabled)
-      op.fail("enabled", "= true: with material = \"mohr_coulomb\" the opening is the "
-                         "collapse analysis, not built yet (docs/known_limits.md); set "
-                         "[opening] enabled = false to fill with plasticity");
+    if (c.opening.enabled and !c.opening.collapse())
+      op.fail("model", "= \"brittle\" (the default) is the elastic removal cascade; with "
+                       "material = \"mohr_coulomb\" the opening is model = \"collapse\" (or "
+                       "set enabled = false to fill only)");
   }
+  else if (c.opening.enabled and c.opening.collapse())
+    op.fail("model", "= \"collapse\" needs [model] material = \"mohr_coulomb\" (and "
+                     "formulation = \"plane_strain\"): the factor of safety is that of a "
+                     "plastic equilibrium");
   if (failure_check == "in_plane" and c.model.plane_strain())
     op.fail("failure_check", "= \"in_plane\": in plane strain sigma_zz is one of the three "
                              "principal stresses the failure check sees; use \"principal\"");

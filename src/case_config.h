@@ -116,6 +116,10 @@ struct FillingSettings
 struct OpeningSettings
 {
   bool enabled;              // false: stop after filling
+  /// "brittle": the source's removal cascade (elastic); "collapse": the
+  /// strength-reduction factor of safety with the gate open (plasticity).
+  std::string model = "brittle";
+  bool collapse() const { return model == "collapse"; }
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

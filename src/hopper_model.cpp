@@ -348,7 +348,8 @@ NewtonReport HopperModel::solve(LinearSolver& solver,
   const std::vector<T> u_start(u.begin(), u.end());
   NewtonReport report = _problem->solve(solver, settings);
   const double mu = _constants.at("mu")->value[0];
-  if (report.converged or !report.iteration_limit or mu == 0.0)
+  if (report.converged or !report.iteration_limit or mu == 0.0
+      or !settings.friction_continuation)
     return report;
 
   // Semismooth Newton on Coulomb friction can cycle between stick and slip
@@ -485,16 +486,18 @@ void HopperModel::update_plastic_fields()
   }
 }
 
-void HopperModel::set_plastic_parameters(bool elastic)
+void HopperModel::set_plastic_parameters(bool elastic, double strength_factor)
 {
   _points->set_elastic(elastic);
   const PlasticSettings& s = _plastic_settings;
+  const double phi = std::atan(std::tan(s.phi) / strength_factor);
+  const double psi = std::min(s.psi, phi);
   auto E = _material->Ex()->x()->array();
   auto c = _material->cohesion()->x()->array();
   for (std::int32_t cell : _active)
   {
     const std::int32_t d = _Q->dofmap()->cell_dofs(cell)[0];
-    plasticity::MohrCoulomb mc{c[d], s.phi, s.psi, std::nullopt};
+    plasticity::MohrCoulomb mc{c[d] / strength_factor, phi, psi, std::nullopt};
     if (s.tension_cutoff < 1.0)
       mc.tensile_strength = s.tension_cutoff * mc.apex();
     _points->set_cell(cell, plasticity::Elastic{E[d], s.nu}, mc);

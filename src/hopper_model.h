@@ -73,7 +73,9 @@ public:
   bool plastic() const { return static_cast<bool>(_points); }
   /// E (= Ex) and the cohesion of every active cell, from the material
   /// state; `elastic`: no return mapping (the fixed point's predictor).
-  void set_plastic_parameters(bool elastic = false);
+  /// `strength_factor` F divides c and tan(phi) (strength reduction; psi is
+  /// capped at the reduced phi).
+  void set_plastic_parameters(bool elastic = false, double strength_factor = 1.0);
   /// New powder: stress free in the current displacement.
   void place_cells(const std::vector<std::int32_t>& cells);
   void commit_state();

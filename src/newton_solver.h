@@ -54,6 +54,10 @@ struct NewtonSettings
   double rtol = 1e-9;        // ||F|| <= rtol ||F(0)||
   int max_iterations = 50;
   int max_backtracks = 8;    // step 1, 1/2, ... 1/2^8
+  /// HopperModel::solve: retry a solve that hit max_iterations with the
+  /// wall friction ramped up (a cycling stick/slip set). Off in a collapse
+  /// search, where not converging is the answer looked for.
+  bool friction_continuation = true;
 };
 
 struct NewtonReport

@@ -177,6 +177,8 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
            {"yielding_fraction_last_layer", last.yielding_fraction},
            {"yielded_fraction", last.yielded_fraction}};
   }
+  if (r.collapse)
+    s["opening"] = {{"model", "collapse"}, {"collapse", to_json(*r.collapse)}};
   if (r.opening)
   {
     const OpeningResult& o = *r.opening;
@@ -247,6 +249,18 @@ void print_report(MPI_Comm comm, const RunResult& r,
     fmt::print("  Mohr-Coulomb: {:.1f} % of the material points have yielded ({:.1f} % in the "
                "last layer); largest yield excess {:.1e} (relative)\n",
                100 * last.yielded_fraction, 100 * last.yielding_fraction, last.max_yield_excess);
+  }
+  if (r.collapse)
+  {
+    const CollapseAnalysis& a = *r.collapse;
+    if (a.below_range)
+      fmt::print("  opening (collapse analysis): no plastic equilibrium with the gate open even "
+                 "at {}x the strength: F < {:.2f}\n", 1 / a.F_hi, a.F_hi);
+    else
+      fmt::print("  opening (collapse analysis): {}; factor of safety F = {:.3f} "
+                 "(equilibrium at {:.3f}, none at {:.3f}; {} solves)\n",
+                 a.stands ? "STANDS over the outlet" : "COLLAPSES", a.factor_of_safety(), a.F_lo,
+                 a.F_hi, a.search.steps);
   }
   if (r.wall.K_straight_wall_mean)
     fmt::print("  wall K {:.2f} .. {:.2f} (straight wall mean {:.3f})\n", r.wall.K_range_wall[0],

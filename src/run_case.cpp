@@ -176,8 +176,17 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
   if (model.plastic() and !c.opening.enabled) // the plastic zones of the filled state
     write_final_state(model, CellGraph(model), results.path() / "final_state.csv");
 
+  // 4. Opening as a collapse analysis: the gate goes; F by strength reduction.
+  if (c.opening.enabled and c.opening.collapse())
+  {
+    run.collapse = collapse_outlet(model, solver, newton, CollapseSettings{});
+    model.update_stress();
+    FieldWriter opening_fields(model, results.path() / "opening.xdmf");
+    opening_fields.write(model, 0);
+    write_final_state(model, CellGraph(model), results.path() / "final_state.csv");
+  }
   // 4. Opening: the gate goes, failed cells fall, the verdict.
-  if (c.opening.enabled)
+  else if (c.opening.enabled)
   {
     CellGraph graph(model);
     FieldWriter opening_fields(model, results.path() / "opening.xdmf");

@@ -6,6 +6,7 @@
 
 #include "case_config.h"
 #include "filling.h"
+#include "collapse.h"
 #include "opening.h"
 #include "wall_profile.h"
 
@@ -59,7 +60,8 @@ struct RunResult
   FillingResult filling;
   FilledState filled;
   WallSummary wall;
-  std::optional<OpeningResult> opening;  // none if [opening] enabled = false
+  std::optional<OpeningResult> opening;  // the brittle cascade (none if disabled)
+  std::optional<CollapseAnalysis> collapse; // [opening] model = "collapse"
   std::vector<Timing> timings;
   double peak_memory_max_rank_mb = 0, peak_memory_all_ranks_mb = 0;
   double seconds = 0;                    // the computation, without the pictures

@@ -89,15 +89,6 @@ double seconds_since(std::chrono::steady_clock::time_point t0)
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-double max_abs(const df::Function<T>& u)
-{
-  double m = 0;
-  for (double v : u.x()->array())
-    m = std::max(m, std::abs(v));
-  double g = 0;
-  MPI_Allreduce(&m, &g, 1, MPI_DOUBLE, MPI_MAX, u.function_space()->mesh()->comm());
-  return g;
-}
 } // namespace
 
 std::shared_ptr<dm::Mesh> footing_mesh(MPI_Comm comm, double b, double L, double D, int nx,
@@ -136,7 +127,7 @@ std::shared_ptr<dm::Mesh> slope_mesh(MPI_Comm comm, double H, double crest, doub
                      });
 }
 
-CollapseResult find_collapse(PlasticProblem& P, LinearSolver& solver,
+CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
                              const std::function<void(double)>& apply, double start,
                              double step, const StepSettings& settings,
                              const CollapseCriterion& crit)
@@ -149,7 +140,7 @@ CollapseResult find_collapse(PlasticProblem& P, LinearSolver& solver,
   enum Outcome { converged, beyond, unclassified };
   auto attempt = [&](double p) -> Outcome
   {
-    const double u_ref = max_abs(*P.u());
+    const double u_ref = P.max_displacement();
     apply(p);
     const StepReport rep = P.solve(solver, s);
     ++R.steps;

@@ -96,7 +96,7 @@ struct CollapseResult
 /// Collapse search on a load parameter: `apply(p)` sets the load (or
 /// strength) for parameter p; the parameter increases from `start` by
 /// `step` until a step is beyond collapse, then bisection.
-CollapseResult find_collapse(PlasticProblem& problem, LinearSolver& solver,
+CollapseResult find_collapse(IncrementalProblem& problem, LinearSolver& solver,
                              const std::function<void(double)>& apply, double start,
                              double step, const StepSettings& settings,
                              const CollapseCriterion& criterion);

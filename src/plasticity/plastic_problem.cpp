@@ -429,6 +429,14 @@ void PlasticProblem::commit()
   _points->commit();
 }
 
+double PlasticProblem::max_displacement() const
+{
+  double m = 0;
+  for (double v : _u->x()->array())
+    m = std::max(m, std::abs(v));
+  return max_over_ranks(_mesh->comm(), m);
+}
+
 void PlasticProblem::rollback()
 {
   std::copy(_u_n->x()->array().begin(), _u_n->x()->array().end(),

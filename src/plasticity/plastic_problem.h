@@ -81,7 +81,24 @@ struct StepReport
   double max_increment = 0;      // max |u - u_n| over the dofs
 };
 
-class PlasticProblem
+/// A body that is loaded in increments from a committed state (what the
+/// collapse search, limit_analysis.h, drives): PlasticProblem here, the
+/// hopper with its gate open in src/collapse.h.
+class IncrementalProblem
+{
+public:
+  virtual ~IncrementalProblem() = default;
+  /// Newton from the current state for the current parameters; no commit.
+  virtual StepReport solve(LinearSolver& solver, const StepSettings& settings) = 0;
+  /// Accept the last solve as the committed state.
+  virtual void commit() = 0;
+  /// Back to the committed state.
+  virtual void rollback() = 0;
+  /// max |u| over the dofs (the scale of the runaway test), all ranks.
+  virtual double max_displacement() const = 0;
+};
+
+class PlasticProblem : public IncrementalProblem
 {
 public:
   PlasticProblem(std::shared_ptr<dolfinx::mesh::Mesh> mesh, int degree,
@@ -110,11 +127,12 @@ public:
 
   /// Newton from the current u (= u_n after commit/rollback) for the current
   /// loads and Dirichlet values. Does not commit.
-  StepReport solve(LinearSolver& solver, const StepSettings& settings);
+  StepReport solve(LinearSolver& solver, const StepSettings& settings) override;
   /// Accept the last solve: u_n, sigma_n, eps_n, plastic strain <- current.
-  void commit();
+  void commit() override;
   /// Back to the committed state.
-  void rollback();
+  void rollback() override;
+  double max_displacement() const override;
 
   /// Raw residual F(u; v) (no BC rows) summed over the given (unrolled)
   /// dofs: at constrained dofs, the force the support exerts on the body.

@@ -1,0 +1,170 @@
+#include "collapse.h"
+
+#include <dolfinx/common/Timer.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace hopper
+{
+namespace
+{
+double max_over_ranks(MPI_Comm comm, double x)
+{
+  double y = 0;
+  MPI_Allreduce(&x, &y, 1, MPI_DOUBLE, MPI_MAX, comm);
+  return y;
+}
+
+/// The hopper as a body loaded in increments: a strength factor is the
+/// load parameter; the committed state is the displacement and the
+/// material points' state.
+class HopperIncrement : public plasticity::IncrementalProblem
+{
+public:
+  explicit HopperIncrement(HopperModel& model) : _model(model)
+  {
+    auto u = _model.displacement()->x()->array();
+    _u_n.assign(u.begin(), u.end());
+  }
+
+  void set_strength_factor(double F) { _model.set_plastic_parameters(false, F); }
+  /// Off in the search, where not converging is the answer looked for.
+  bool friction_continuation = false;
+
+  plasticity::StepReport solve(LinearSolver& solver,
+                               const plasticity::StepSettings& s) override
+  {
+    NewtonSettings ns{s.rtol, s.max_iterations, s.max_backtracks};
+    ns.friction_continuation = friction_continuation;
+    const NewtonReport r = _model.solve(solver, ns);
+    plasticity::StepReport rep;
+    rep.converged = r.converged;
+    rep.iterations = r.iterations;
+    rep.residuals = r.residuals;
+    rep.reference = r.reference_norm;
+    rep.message = r.message;
+    rep.non_finite = r.non_finite;
+    rep.singular = r.singular;
+    rep.linear_solver_failed = r.linear_solver_failed;
+    // A linear solve that failed without a PETSc error is ill-conditioned
+    // (the only kind of failure a tangent along a mechanism gives).
+    rep.ill_conditioned = r.linear_solver_failed and !r.non_finite;
+    rep.blended_iterations = r.regularised_iterations;
+    rep.plastic_fraction = _model.plastic_fractions()[0];
+    double m = 0;
+    auto u = _model.displacement()->x()->array();
+    for (std::size_t i = 0; i < u.size(); ++i)
+      m = std::max(m, std::abs(u[i] - _u_n[i]));
+    rep.max_increment = max_over_ranks(_model.mesh()->comm(), m);
+    return rep;
+  }
+
+  void commit() override
+  {
+    _model.commit_state();
+    auto u = _model.displacement()->x()->array();
+    _u_n.assign(u.begin(), u.end());
+  }
+
+  void rollback() override
+  {
+    auto u = _model.displacement()->x()->mutable_array();
+    std::copy(_u_n.begin(), _u_n.end(), u.begin());
+    _model.displacement()->x()->scatter_fwd();
+  }
+
+  double max_displacement() const override
+  {
+    double m = 0;
+    for (double v : _u_n)
+      m = std::max(m, std::abs(v));
+    return max_over_ranks(_model.mesh()->comm(), m);
+  }
+
+private:
+  HopperModel& _model;
+  std::vector<double> _u_n;
+};
+} // namespace
+
+CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
+                                 const NewtonSettings& newton, const CollapseSettings& settings,
+                                 bool verbose)
+{
+  dolfinx::common::Timer timer("hopper: collapse analysis");
+  CollapseAnalysis A;
+  HopperIncrement body(model);
+  plasticity::StepSettings s;
+  s.rtol = newton.rtol;
+  s.max_iterations = settings.criterion.max_iterations;
+  s.verbose = verbose;
+
+  // The gate goes: the filled powder under its own weight, at strength
+  // factor F. Tried at F = 1; if there is no equilibrium, at smaller F
+  // (stronger powder) down to F_min, so that F < 1 is bracketed too.
+  const auto t0 = std::chrono::steady_clock::now();
+  model.set_gate_closed(false);
+  double start = 1.0;
+  for (;;)
+  {
+    // From the elastic predictor of the release (as in the filling: Newton
+    // from the filled state can cycle among plastic states).
+    model.set_plastic_parameters(true);
+    body.solve(solver, s);
+    body.set_strength_factor(start);
+    const plasticity::StepReport r = body.solve(solver, s);
+    A.gate_release_log.push_back(
+        "F = " + std::to_string(start) + ": "
+        + (r.converged ? "converged" : "no convergence (" + r.message.substr(0, 80) + ")")
+        + " in " + std::to_string(r.iterations) + " it, plastic "
+        + std::to_string(r.plastic_fraction) + ", max increment "
+        + std::to_string(r.max_increment) + " m");
+    if (r.converged)
+    {
+      body.commit();
+      break;
+    }
+    body.rollback();
+    if (start <= settings.F_min)
+    {
+      A.below_range = true;
+      A.F_lo = 0;
+      A.F_hi = settings.F_min;
+      return A;
+    }
+    start = std::max(settings.F_min, 0.5 * start);
+  }
+  A.stands = start >= 1.0;
+  A.gate_release_seconds
+      = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  A.search = plasticity::find_collapse(
+      body, solver, [&](double F) { body.set_strength_factor(F); }, start,
+      settings.step * start, s, settings.criterion);
+  A.F_lo = A.search.lo;
+  A.F_hi = A.search.hi;
+  A.stands = A.F_lo >= 1.0;
+  body.set_strength_factor(A.F_lo); // the state left is the one at F_lo
+  return A;
+}
+
+nlohmann::json to_json(const CollapseAnalysis& a)
+{
+  nlohmann::json j = {{"method", "strength reduction (c and tan(phi) divided by F) with the gate open, "
+                                 "from the filled state"},
+                      {"stands", a.stands},
+                      {"factor_of_safety", a.below_range ? nlohmann::json() : nlohmann::json(a.factor_of_safety())},
+                      {"bracket", {a.F_lo, a.F_hi}},
+                      {"below_range", a.below_range},
+                      {"solves", a.search.steps},
+                      {"confirmed", a.search.confirmed},
+                      {"unclassified_failures", a.search.unclassified},
+                      {"false_brackets", a.search.false_brackets},
+                      {"gate_release", a.gate_release_log},
+                      {"log", a.search.log}};
+  return j;
+}
+
+} // namespace hopper

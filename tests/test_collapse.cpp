@@ -1,0 +1,67 @@
+// Opening as a collapse analysis (src/collapse.h): the strength-reduction
+// factor of safety of the filled powder with the gate open, against arch
+// theory for uniform cohesion.
+#include "collapse.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace hopper;
+
+namespace
+{
+/// Case 1 (coarse, 3 layers) in plane strain with plasticity and a uniform
+/// cohesion c (c1 = 0), filled; the factor of safety at outlet width B.
+CollapseAnalysis factor_of_safety(double c, double B)
+{
+  Case cs = test::coarse_case1();
+  cs.model.formulation = "plane_strain";
+  cs.model.material = "mohr_coulomb";
+  cs.walls.theta = 0;
+  cs.filling.layers = 3;
+  cs.material.c0 = c;
+  cs.material.c1 = 0;
+  cs.geometry.outlet_width = B;
+  HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, cs, "collapse");
+  LinearSolver solver(MPI_COMM_WORLD, "co_", test::direct_solver_options());
+  HopperModel model(hm, cs);
+  test::fill(model, solver, cs);
+  return collapse_outlet(model, solver, test::newton(cs), CollapseSettings{});
+}
+} // namespace
+
+TEST(Collapse, UniformCohesionArchesBelowTheArchTheoryWidthAndNotAbove)
+{
+  // Arch theory for uniform cohesion (docs/model.md section 10): the
+  // critical outlet B ~ H(alpha) sigma_c / (rho g), sigma_c = 2 c cos(phi) /
+  // (1 - sin(phi)); c = 250 Pa, phi = atan 0.6, rho 484-600: 0.15-0.23 m.
+  // Measured on this mesh: F = 1.22 at 0.12 m, 0.82 at 0.20 m (F = 1 at
+  // 0.158 m). The removal cascade flows at 20 mm.
+  const CollapseAnalysis narrow = factor_of_safety(250.0, 0.12);
+  const CollapseAnalysis wide = factor_of_safety(250.0, 0.20);
+  EXPECT_TRUE(narrow.stands);
+  EXPECT_FALSE(wide.stands);
+  EXPECT_GT(narrow.factor_of_safety(), 1.05);
+  EXPECT_LT(wide.factor_of_safety(), 0.95);
+  // The brackets are tight and the last trial beyond them was confirmed.
+  for (const CollapseAnalysis* a : {&narrow, &wide})
+  {
+    EXPECT_LE(a->F_hi - a->F_lo, 0.01 * a->F_lo);
+    EXPECT_TRUE(a->search.confirmed);
+    EXPECT_FALSE(a->below_range);
+  }
+}
+
+TEST(Collapse, WeakPowderCollapsesAndTheFactorScalesWithCohesion)
+{
+  // c = 20 Pa spans about 12-18 mm by arch theory: an 80 mm outlet
+  // collapses (F < 1); ten times the cohesion stands with a larger F.
+  const CollapseAnalysis weak = factor_of_safety(20.0, 0.08);
+  const CollapseAnalysis strong = factor_of_safety(250.0, 0.08);
+  EXPECT_FALSE(weak.stands);
+  EXPECT_LT(weak.factor_of_safety(), 1.0);
+  EXPECT_TRUE(strong.stands);
+  EXPECT_GT(strong.factor_of_safety(), 2 * weak.factor_of_safety());
+}

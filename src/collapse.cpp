@@ -72,7 +72,7 @@ public:
   {
     auto u = _model.displacement()->x()->mutable_array();
     std::copy(_u_n.begin(), _u_n.end(), u.begin());
-    _model.displacement()->x()->scatter_fwd();
+    _model.refresh_state(); // the points' current state is the committed one again
   }
 
   double max_displacement() const override
@@ -147,6 +147,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   A.F_hi = A.search.hi;
   A.stands = A.F_lo >= 1.0;
   body.set_strength_factor(A.F_lo); // the state left is the one at F_lo
+  body.rollback();
   return A;
 }
 
@@ -154,8 +155,11 @@ nlohmann::json to_json(const CollapseAnalysis& a)
 {
   nlohmann::json j = {{"method", "strength reduction (c and tan(phi) divided by F) with the gate open, "
                                  "from the filled state"},
-                      {"stands", a.stands},
-                      {"factor_of_safety", a.below_range ? nlohmann::json() : nlohmann::json(a.factor_of_safety())},
+                      {"determined", a.determined()},
+                      {"stands", a.determined() ? nlohmann::json(a.stands) : nlohmann::json()},
+                      {"factor_of_safety", a.below_range or !a.determined()
+                                               ? nlohmann::json()
+                                               : nlohmann::json(a.factor_of_safety())},
                       {"bracket", {a.F_lo, a.F_hi}},
                       {"below_range", a.below_range},
                       {"solves", a.search.steps},

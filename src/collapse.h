@@ -39,6 +39,10 @@ struct CollapseAnalysis
   double gate_release_seconds = 0;
   std::vector<std::string> gate_release_log; // one line per strength factor tried
   double factor_of_safety() const { return 0.5 * (F_lo + F_hi); }
+  /// The bracket's upper end is a mechanism (the collapse criterion held on
+  /// its re-test); else F_hi is where Newton failed for another reason and
+  /// F is not determined (docs/known_limits.md).
+  bool determined() const { return below_range or search.confirmed; }
 };
 
 /// From the filled, committed plastic state: open the gate and find F.

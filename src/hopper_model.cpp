@@ -512,6 +512,12 @@ void HopperModel::place_cells(const std::vector<std::int32_t>& cells)
   _points->place(cells);
 }
 
+void HopperModel::refresh_state()
+{
+  _u->x()->scatter_fwd();
+  _points->update(_active);
+}
+
 void HopperModel::commit_state()
 {
   _points->commit();

@@ -79,6 +79,9 @@ public:
   /// New powder: stress free in the current displacement.
   void place_cells(const std::vector<std::int32_t>& cells);
   void commit_state();
+  /// Re-evaluate the material points for the current displacement (after
+  /// the displacement was set from outside, e.g. a rollback).
+  void refresh_state();
   const plasticity::MaterialPoints& points() const { return *_points; }
   /// Largest yield excess of the committed state over the owned powder
   /// cells, relative to the stress scale (round-off when admissible).

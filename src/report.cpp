@@ -253,7 +253,12 @@ void print_report(MPI_Comm comm, const RunResult& r,
   if (r.collapse)
   {
     const CollapseAnalysis& a = *r.collapse;
-    if (a.below_range)
+    if (!a.determined())
+      fmt::print("  opening (collapse analysis): F NOT DETERMINED: equilibrium up to F = {:.3f}, "
+                 "beyond it Newton failed without a mechanism ({} such failures; the collapse "
+                 "criterion did not hold; summary.json opening.collapse.log)\n",
+                 a.F_lo, a.search.unclassified);
+    else if (a.below_range)
       fmt::print("  opening (collapse analysis): no plastic equilibrium with the gate open even "
                  "at {}x the strength: F < {:.2f}\n", 1 / a.F_hi, a.F_hi);
     else

@@ -68,17 +68,9 @@ def forms_of_degree(k):
          + pm.nitsche_wall_residual(u, v, sigma, n, gamma, theta, mu, adhesion,
                                     unilateral, ds_straight + ds_converging))
     J = derivative(F, u, du)
-    lam = pm.wall_force(u, sigma, n, gamma, mu, adhesion, unilateral)
-    lam_n, _ = pm.wall_traction(u, sigma, n, gamma, mu, adhesion, unilateral)
-    shear_up = pm.upward_shear(u, sigma, n, gamma, mu, adhesion, unilateral)
-    ds_wall = ds_straight + ds_converging
     return {f"u_p{k}": u, f"F_p{k}": F, f"J_p{k}": J, f"stress_p{k}": sigma(u),
-            f"wall_straight_fx_p{k}": lam[0] * ds_straight,
-            f"wall_straight_fy_p{k}": lam[1] * ds_straight,
-            f"wall_converging_fx_p{k}": lam[0] * ds_converging,
-            f"wall_converging_fy_p{k}": lam[1] * ds_converging,
-            f"wall_pressure_cell_p{k}": -lam_n * q * ds_wall,
-            f"wall_shear_cell_p{k}": shear_up * q * ds_wall}
+            **pm.wall_functionals(u, sigma, n, gamma, mu, adhesion, unilateral, q,
+                                  ds_straight, ds_converging, k)}
 
 
 # Module-level names for everything: FFCx names the compiled forms after them.

@@ -55,16 +55,12 @@ def tensor_of(s4):
     return as_tensor([[s4[0], s4[3]], [s4[3], s4[1]]])
 
 
-def strain4(w):
-    e = sym(grad(w))
-    return as_vector([e[0, 0], e[1, 1], 0, 2 * e[0, 1]])
+strain4 = pm.strain4
 
 
 def forms_of_degree(k):
     V = VectorElement("Lagrange", cell, k)
-    state_degree = 0 if k == 1 else 1
-    S = VectorElement("Discontinuous Lagrange", cell, state_degree, dim=4)
-    Ct = VectorElement("Discontinuous Lagrange", cell, state_degree, dim=16)
+    S, Ct = pm.point_state_elements(cell, k)
     u = Coefficient(V)
     s = Coefficient(S)
     ct = Coefficient(Ct)
@@ -89,18 +85,11 @@ def forms_of_degree(k):
          + pm.nitsche_wall_residual(u, v, sigma, n, gamma, theta, mu, adhesion,
                                     unilateral, ds_wall))
     J = derivative(F, u, du) + derivative(F, s, dot(C, strain4(du)))
-    lam = pm.wall_force(u, sigma, n, gamma, mu, adhesion, unilateral)
-    lam_n, _ = pm.wall_traction(u, sigma, n, gamma, mu, adhesion, unilateral)
-    shear_up = pm.upward_shear(u, sigma, n, gamma, mu, adhesion, unilateral)
     return {f"u_p{k}": u, f"stress_p{k}": s, f"tangent_p{k}": ct,
             f"F_p{k}": F, f"J_p{k}": J,
             f"load_p{k}": dot(pm.body_force(rho, g), v) * dx_load,
-            f"wall_straight_fx_p{k}": lam[0] * ds_straight,
-            f"wall_straight_fy_p{k}": lam[1] * ds_straight,
-            f"wall_converging_fx_p{k}": lam[0] * ds_converging,
-            f"wall_converging_fy_p{k}": lam[1] * ds_converging,
-            f"wall_pressure_cell_p{k}": -lam_n * q * ds_wall,
-            f"wall_shear_cell_p{k}": shear_up * q * ds_wall}
+            **pm.wall_functionals(u, sigma, n, gamma, mu, adhesion, unilateral, q,
+                                  ds_straight, ds_converging, k)}
 
 
 _p1 = forms_of_degree(1)

@@ -41,6 +41,7 @@
 #   volume      int 1 dx (to check a mesh)
 
 import basix
+import powder_mechanics as pm
 from ufl import (Coefficient, Constant, FiniteElement, TestFunction,
                  TrialFunction, VectorElement, as_matrix, as_vector, dot, grad,
                  sym, FacetNormal, dx as dx_, ds as ds_, triangle)
@@ -54,20 +55,15 @@ nu = Constant(cell)          # Poisson's ratio (only in Jel)
 n = FacetNormal(cell)
 
 
-def strain4(w):
-    """Plane-strain strain (e_xx, e_yy, e_zz = 0, gamma_xy)."""
-    e = sym(grad(w))
-    return as_vector([e[0, 0], e[1, 1], 0, 2 * e[0, 1]])
+strain4 = pm.strain4
 
 
 def forms_of_degree(k):
     V = VectorElement("Lagrange", cell, k)
     # P1: DG0 state and a rule of degree 1 (exact for DG0 x constant strain);
     # P2: DG1 state read at the three points of the degree-2 rule.
-    state_degree = 0 if k == 1 else 1
     qdeg = 1 if k == 1 else 2
-    S = VectorElement("Discontinuous Lagrange", cell, state_degree, dim=4)
-    Ct = VectorElement("Discontinuous Lagrange", cell, state_degree, dim=16)
+    S, Ct = pm.point_state_elements(cell, k)
     u = Coefficient(V)
     s = Coefficient(S)       # stress at the points (returned)
     ct = Coefficient(Ct)     # consistent tangent at the points

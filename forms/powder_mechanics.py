@@ -12,12 +12,28 @@
 
 from ufl import (as_matrix, as_tensor, as_vector, conditional, dot, exp, ge,
                  gt, grad, inner, le, ln, lt, max_value, min_value, sqrt, sym,
-                 CellDiameter, FacetNormal)
+                 CellDiameter, FacetNormal, VectorElement)
 
 # Subdomain ids shared with the C++ driver (src/tags.h must agree).
 ACTIVE = 1            # cells that hold powder: dx(ACTIVE)
 WALL_STRAIGHT = 2     # Nitsche wall facets of the straight section: ds(2)
 WALL_CONVERGING = 3   # Nitsche wall facets of the converging section: ds(3)
+
+
+def strain4(w):
+    """Plane-strain strain (e_xx, e_yy, e_zz = 0, gamma_xy): the ordering of
+    the elastoplastic state (src/plasticity/mohr_coulomb.h)."""
+    e = sym(grad(w))
+    return as_vector([e[0, 0], e[1, 1], 0, 2 * e[0, 1]])
+
+
+def point_state_elements(cell, k):
+    """Elements of the stress (4 components) and consistent tangent (16) at
+    the material points of a P{k} displacement: DG0 for P1 (one point per
+    cell), DG1 for P2 (read at the 3 points of the degree-2 rule)."""
+    degree = 0 if k == 1 else 1
+    return (VectorElement("Discontinuous Lagrange", cell, degree, dim=4),
+            VectorElement("Discontinuous Lagrange", cell, degree, dim=16))
 
 
 def strain_voigt(u):
@@ -157,6 +173,24 @@ def wall_force(u, sigma, n, gamma, mu, adhesion, unilateral):
     """Traction vector lambda; integrate over ds(wall) for the wall reaction."""
     lam_n, lam_t = wall_traction(u, sigma, n, gamma, mu, adhesion, unilateral)
     return lam_n * n + lam_t * wall_tangent(n)
+
+
+def wall_functionals(u, sigma, n, gamma, mu, adhesion, unilateral, q,
+                     ds_straight, ds_converging, k):
+    """What the driver reports of the Nitsche walls, named as it binds
+    them: the force of each wall on the powder (x, y), and per wall cell
+    (DG0 test function q) the integral of the normal pressure and of the
+    upward shear."""
+    lam = wall_force(u, sigma, n, gamma, mu, adhesion, unilateral)
+    lam_n, _ = wall_traction(u, sigma, n, gamma, mu, adhesion, unilateral)
+    shear_up = upward_shear(u, sigma, n, gamma, mu, adhesion, unilateral)
+    ds_wall = ds_straight + ds_converging
+    return {f"wall_straight_fx_p{k}": lam[0] * ds_straight,
+            f"wall_straight_fy_p{k}": lam[1] * ds_straight,
+            f"wall_converging_fx_p{k}": lam[0] * ds_converging,
+            f"wall_converging_fy_p{k}": lam[1] * ds_converging,
+            f"wall_pressure_cell_p{k}": -lam_n * q * ds_wall,
+            f"wall_shear_cell_p{k}": shear_up * q * ds_wall}
 
 
 def upward_shear(u, sigma, n, gamma, mu, adhesion, unilateral):

@@ -113,37 +113,12 @@ TEST(Friction, BlockOnInclineSlidesJustBelowThreshold)
 
 namespace
 {
-/// Mean compressive stresses (s_h, s_v) per cell and centroid heights.
-struct CellStress
-{
-  std::vector<double> y, s_h, s_v;
-};
-
-CellStress cell_stress(HopperModel& model)
-{
-  model.update_stress();
-  CellStress cs;
-  cs.y = model.cell_heights();
-  auto S = model.stress()->x()->array();
-  auto dofmap = model.stress()->function_space()->dofmap();
-  for (std::size_t c = 0; c < cs.y.size(); ++c)
-  {
-    const auto d = dofmap->cell_dofs(c)[0];
-    cs.s_h.push_back(-S[4 * d]);
-    cs.s_v.push_back(-S[4 * d + 3]);
-  }
-  return cs;
-}
-} // namespace
-
-namespace
-{
 /// Uniform powder between a symmetry line and a frictionless wall, on a
 /// closed gate, in the given formulation: u_x = 0 and s_v = rho g (H - y)
 /// exactly; P2 holds the quadratic displacement, so the FE reproduces the
 /// closed form. Checks s_v and s_h = K s_v in every cell, and returns the
 /// cells' stresses and sigma_zz.
-std::pair<CellStress, std::vector<double>> frictionless_bin(const std::string& formulation,
+std::pair<test::CellStress, std::vector<double>> frictionless_bin(const std::string& formulation,
                                                             double K)
 {
   Case c = coulomb_case(0.0, 2);
@@ -153,7 +128,7 @@ std::pair<CellStress, std::vector<double>> frictionless_bin(const std::string& f
   HopperModel model(hm, c);
   LinearSolver solver(MPI_COMM_WORLD, "fr_", test::direct_solver_options());
   EXPECT_TRUE(model.solve(solver, {1e-11, 20}).converged);
-  const CellStress cs = cell_stress(model);
+  const test::CellStress cs = test::cell_stress(model);
   const double rho_g = c.material.rho0 * c.model.gravity;
   for (std::size_t i = 0; i < cs.y.size(); ++i)
   {
@@ -261,7 +236,7 @@ TEST(Friction, TallBinFollowsJanssen)
   HopperModel model(hm, c);
   LinearSolver solver(MPI_COMM_WORLD, "fr_", test::direct_solver_options());
   ASSERT_TRUE(model.solve(solver, {1e-10, 50}).converged);
-  const CellStress cs = cell_stress(model);
+  const test::CellStress cs = test::cell_stress(model);
 
   // Mean s_v of each row of cells (a structured mesh: rows of equal cells).
   std::map<long, std::pair<double, int>> rows;

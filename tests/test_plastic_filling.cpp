@@ -35,31 +35,10 @@ double max_abs_difference(const std::vector<double>& a, const std::vector<double
 
 double max_abs(const std::vector<double>& a) { return max_abs_difference(a, std::vector<double>(a.size(), 0.0)); }
 
-/// Cell-mean stresses (compression positive) and centroid heights.
-struct CellStress
-{
-  std::vector<double> y, s_h, s_v;
-};
-
-CellStress cell_stress(HopperModel& model)
-{
-  model.update_stress();
-  CellStress cs;
-  cs.y = model.cell_heights();
-  auto S = model.stress()->x()->array();
-  auto dofmap = model.stress()->function_space()->dofmap();
-  for (std::size_t c = 0; c < cs.y.size(); ++c)
-  {
-    const auto d = dofmap->cell_dofs(c)[0];
-    cs.s_h.push_back(-S[4 * d]);
-    cs.s_v.push_back(-S[4 * d + 3]);
-  }
-  return cs;
-}
 
 /// Uniform cohesionless powder in a frictionless bin (P2, one solve, no
 /// material laws): returns the cell stresses and the model's yield fractions.
-std::pair<CellStress, std::array<double, 2>> frictionless_bin(double nu)
+std::pair<test::CellStress, std::array<double, 2>> frictionless_bin(double nu)
 {
   Case c = plastic_case(2); // P2: the closed form is in the FE space
   c.walls.condition = WallCondition::slip;
@@ -77,7 +56,7 @@ std::pair<CellStress, std::array<double, 2>> frictionless_bin(double nu)
   const NewtonReport r = model.solve(solver, {1e-11, 50});
   EXPECT_TRUE(r.converged) << r.message << ::testing::PrintToString(r.residuals);
   model.commit_state();
-  return {cell_stress(model), model.plastic_fractions()};
+  return {test::cell_stress(model), model.plastic_fractions()};
 }
 } // namespace
 

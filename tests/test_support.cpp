@@ -128,4 +128,20 @@ std::vector<std::pair<std::string, std::string>> direct_solver_options()
           {"pc_factor_mat_solver_type", "mumps"}};
 }
 
+CellStress cell_stress(HopperModel& model)
+{
+  model.update_stress();
+  CellStress cs;
+  cs.y = model.cell_heights();
+  auto S = model.stress()->x()->array();
+  auto dofmap = model.stress()->function_space()->dofmap();
+  for (std::size_t c = 0; c < cs.y.size(); ++c)
+  {
+    const auto d = dofmap->cell_dofs(c)[0];
+    cs.s_h.push_back(-S[4 * d]);
+    cs.s_v.push_back(-S[4 * d + 3]);
+  }
+  return cs;
+}
+
 } // namespace hopper::test

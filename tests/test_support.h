@@ -55,6 +55,15 @@ OpeningResult open(HopperModel& model, LinearSolver& solver, const Case& c,
 HopperMesh rectangle_bin(MPI_Comm comm, double W, double H, std::size_t nx,
                          std::size_t ny);
 
+/// Cell stresses of a model (its update_stress: the DG0 cell stress, or the
+/// cell mean of the material points), compression positive, with the
+/// centroid heights; local cells.
+struct CellStress
+{
+  std::vector<double> y, s_h, s_v;
+};
+CellStress cell_stress(HopperModel& model);
+
 /// Integral of a functional over the whole mesh (sum over ranks).
 double assemble_global(const dolfinx::fem::Form<T>& M);
 

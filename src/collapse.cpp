@@ -101,32 +101,60 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   s.max_iterations = settings.criterion.max_iterations;
   s.verbose = verbose;
 
-  // The gate goes: the filled powder under its own weight, at strength
-  // factor F. Tried at F = 1; if there is no equilibrium, at smaller F
-  // (stronger powder) down to F_min, so that F < 1 is bracketed too.
+  // The gate goes: its support becomes a nodal force, ramped from its
+  // reaction down to zero in committed steps (halved where Newton fails),
+  // at strength factor F = 1. Where that fails, the filled state is
+  // restored and the release tried at smaller F (the powder made
+  // stronger), down to F_min, so that F < 1 is bracketed too.
   const auto t0 = std::chrono::steady_clock::now();
-  model.set_gate_closed(false);
-  double start = 1.0;
-  for (;;)
+  const std::vector<double> u_filled(model.displacement()->x()->array().begin(),
+                                     model.displacement()->x()->array().end());
+  const plasticity::MaterialPoints::Committed filled = model.points().committed();
+  auto restore_filled = [&]
   {
-    // From the elastic predictor of the release (as in the filling: Newton
-    // from the filled state can cycle among plastic states).
-    model.set_plastic_parameters(true);
-    body.solve(solver, s);
-    body.set_strength_factor(start);
-    const plasticity::StepReport r = body.solve(solver, s);
-    A.gate_release_log.push_back(
-        "F = " + std::to_string(start) + ": "
-        + (r.converged ? "converged" : "no convergence (" + r.message.substr(0, 80) + ")")
-        + " in " + std::to_string(r.iterations) + " it, plastic "
-        + std::to_string(r.plastic_fraction) + ", max increment "
-        + std::to_string(r.max_increment) + " m");
-    if (r.converged)
+    auto u = model.displacement()->x()->mutable_array();
+    std::copy(u_filled.begin(), u_filled.end(), u.begin());
+    model.points().restore(filled);
+    model.set_gate_support(1.0);
+    model.refresh_state();
+    body.commit(); // the filled state is the committed one again
+  };
+  model.set_gate_support(1.0);
+  body.commit();
+  auto release = [&](double F) -> bool
+  {
+    double fraction = 1.0, step = settings.release_step;
+    while (fraction > 0)
     {
-      body.commit();
-      break;
+      const double next = std::max(0.0, fraction - step);
+      model.set_gate_support(next);
+      // From the elastic predictor (as in the filling).
+      model.set_plastic_parameters(true);
+      body.solve(solver, s);
+      body.set_strength_factor(F);
+      const plasticity::StepReport r = body.solve(solver, s);
+      A.gate_release_log.push_back(
+          "F = " + std::to_string(F) + ", gate support " + std::to_string(next) + ": "
+          + (r.converged ? "converged" : "no convergence") + " in "
+          + std::to_string(r.iterations) + " it, plastic " + std::to_string(r.plastic_fraction)
+          + ", max increment " + std::to_string(r.max_increment) + " m");
+      if (r.converged)
+      {
+        body.commit();
+        fraction = next;
+        continue;
+      }
+      body.rollback();
+      model.set_gate_support(fraction);
+      step *= 0.5;
+      if (step < settings.min_release_step)
+        return false;
     }
-    body.rollback();
+    return true;
+  };
+  double start = 1.0;
+  while (!release(start))
+  {
     if (start <= settings.F_min)
     {
       A.below_range = true;
@@ -134,6 +162,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
       A.F_hi = settings.F_min;
       return A;
     }
+    restore_filled();
     start = std::max(settings.F_min, 0.5 * start);
   }
   A.stands = start >= 1.0;

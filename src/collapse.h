@@ -27,6 +27,10 @@ struct CollapseSettings
   /// strength is then multiplied by up to 1/F_min).
   double F_min = 0.1;
   double step = 0.25;              // first increments of F above the start
+  /// The gate's support is released in steps of this fraction of its
+  /// reaction, halved where Newton fails, down to min_release_step.
+  double release_step = 0.25;
+  double min_release_step = 1.0 / 64;
   plasticity::CollapseCriterion criterion;
 };
 

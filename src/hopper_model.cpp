@@ -188,7 +188,33 @@ HopperModel::HopperModel(const HopperMesh& hm, const Case& c)
 void HopperModel::set_gate_closed(bool closed)
 {
   _gate_closed = closed;
+  if (closed)
+    _gate_reaction.clear();
   rebuild();
+}
+
+void HopperModel::set_gate_support(double fraction)
+{
+  if (_gate_closed)
+  {
+    // At a constrained dof the raw residual is the support's force.
+    const auto& r = _problem->raw_residual().array();
+    _gate_reaction.assign(r.size(), 0.0);
+    const std::int32_t owned = _V->dofmap()->index_map->size_local()
+                               * _V->dofmap()->index_map_bs();
+    for (const std::int32_t d : _bc_gate->dof_indices().first)
+      if (d < owned)
+        _gate_reaction[d] = r[d];
+    _gate_closed = false;
+    _gate_fraction = fraction;
+    rebuild();
+    return;
+  }
+  _gate_fraction = fraction;
+  std::vector<T> f(_gate_reaction);
+  for (T& x : f)
+    x *= fraction;
+  _problem->set_nodal_force(std::move(f));
 }
 
 std::vector<std::int32_t> HopperModel::boundary_facets(int id) const
@@ -331,6 +357,13 @@ void HopperModel::rebuild()
   _problem = std::make_unique<NonlinearProblem>(
       _F, _J, _u, BCs{_bc_gate, _bc_walls, _bc_symmetry, _bc_inactive},
       inactive);
+  if (!_gate_closed and !_gate_reaction.empty())
+  {
+    std::vector<T> f(_gate_reaction);
+    for (T& x : f)
+      x *= _gate_fraction;
+    _problem->set_nodal_force(std::move(f));
+  }
   if (plastic())
   {
     _load = make(_degree == 1 ? form_plastic_equilibrium_load_p1

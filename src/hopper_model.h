@@ -83,6 +83,7 @@ public:
   /// the displacement was set from outside, e.g. a rollback).
   void refresh_state();
   const plasticity::MaterialPoints& points() const { return *_points; }
+  plasticity::MaterialPoints& points() { return *_points; }
   /// Largest yield excess of the committed state over the owned powder
   /// cells, relative to the stress scale (round-off when admissible).
   double max_yield_excess() const;
@@ -101,6 +102,11 @@ public:
   void set_active_cells(const std::vector<std::int32_t>& cells);
   /// Close or open the outlet gate (Dirichlet u = 0 on the outlet facets).
   void set_gate_closed(bool closed);
+  /// Open the gate gradually: its support becomes a nodal force, `fraction`
+  /// of the reaction it exerted when it was last closed (1: the same
+  /// equilibrium, 0: fully open). The first call measures the reaction and
+  /// opens the gate; set_gate_closed(true) closes it again.
+  void set_gate_support(double fraction);
   bool gate_closed() const { return _gate_closed; }
 
   /// Equilibrium for the current active set and fields.
@@ -155,6 +161,8 @@ private:
   std::shared_ptr<dolfinx::fem::Function<T>> _u, _stress, _active_flag, _failure, _sigma_zz;
   std::unique_ptr<MaterialState> _material;
   bool _gate_closed = true;
+  std::vector<T> _gate_reaction;   // owned gate dofs' reaction when it was opened
+  double _gate_fraction = 0;
   std::map<std::string, std::shared_ptr<dolfinx::fem::Constant<T>>> _constants;
 
   std::vector<std::int32_t> _active;   // sorted local cell indices

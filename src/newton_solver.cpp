@@ -335,6 +335,13 @@ const dl::la::Vector<T>& NonlinearProblem::raw_residual()
   std::fill(_b.mutable_array().begin(), _b.mutable_array().end(), 0.0);
   dl::fem::assemble_vector<T>(_b.mutable_array(), *_F);
   _b.scatter_rev(std::plus<T>()); // collective: every rank gets here
+  if (!_nodal_force.empty())
+  {
+    auto b = _b.mutable_array();
+    const std::size_t owned = _b.map()->size_local() * _b.bs();
+    for (std::size_t i = 0; i < owned; ++i)
+      b[i] -= _nodal_force[i];
+  }
   if (state_failed)
     std::fill(_b.mutable_array().begin(), _b.mutable_array().end(), NAN);
   // _b_petsc wraps this memory: PETSc must forget its cached norms.

@@ -109,6 +109,10 @@ public:
   /// the reference of the relative tolerance. Without it F(0) is used,
   /// which is -L for the elastic forms but not when F depends on a state.
   void set_load(std::shared_ptr<const dolfinx::fem::Form<T>> load) { _load = std::move(load); }
+  /// A nodal force on the body (owned entries of a vector laid out as u's),
+  /// added to the load: a support replaced by its reaction, to be released
+  /// gradually. Empty: none.
+  void set_nodal_force(std::vector<T> force) { _nodal_force = std::move(force); }
   /// A singular tangent that is not a singular problem (a perfectly
   /// plastic point at the apex of its yield surface has no stiffness at
   /// all): `regularise` rewrites the tangent coefficients to a regular one
@@ -125,6 +129,7 @@ private:
 
   std::shared_ptr<const dolfinx::fem::Form<T>> _F, _J, _load;
   std::function<void()> _state_update, _tangent_fallback;
+  std::vector<T> _nodal_force;
   std::shared_ptr<dolfinx::fem::Function<T>> _u;
   BCs _bcs;
   dolfinx::la::Vector<T> _b, _du, _u_trial;

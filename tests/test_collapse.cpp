@@ -24,6 +24,7 @@ CollapseAnalysis factor_of_safety(double c, double B)
   cs.material.c0 = c;
   cs.material.c1 = 0;
   cs.geometry.outlet_width = B;
+  cs.solver.newton_rtol = 1e-9; // case 1's (coarse_case1 tightens it for elastic tests)
   HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, cs, "collapse");
   LinearSolver solver(MPI_COMM_WORLD, "co_", test::direct_solver_options());
   HopperModel model(hm, cs);

@@ -72,6 +72,20 @@ public:
   /// update() with the new cells included first.
   void place(std::span<const std::int32_t> cells);
 
+  /// The committed state, to come back to after a series of commits.
+  struct Committed
+  {
+    std::vector<double> stress, strain, plastic_strain, multiplier;
+  };
+  Committed committed() const { return {_sigma_n, _eps_n, _ep_n, _lambda_n}; }
+  void restore(const Committed& c)
+  {
+    _sigma_n = c.stress;
+    _eps_n = c.strain;
+    _ep_n = c.plastic_strain;
+    _lambda_n = c.multiplier;
+  }
+
   // --- state at the points (4 components each; cell-major) ----------------
   const std::vector<double>& stress() const { return _sigma; }              // current
   const std::vector<double>& committed_stress() const { return _sigma_n; }

@@ -6,6 +6,7 @@
 #include "run_case.h"
 
 #include <fmt/core.h>
+#include <algorithm>
 #include <cmath>
 
 namespace hopper
@@ -32,12 +33,113 @@ void check_settings(const CriticalOutletSettings& s, double bin_width)
   check_number("--tol", s.tolerance, 0, span, fmt::format("(0, --max - --min = {:g}) m", span));
 }
 
+namespace
+{
+/// The collapse model's critical outlet: the width where the factor of
+/// safety F(B) = 1, by regula falsi on F(B) - 1 (Illinois: the end that
+/// stays is halved in weight), from F(min) >= 1 > F(max). A trial whose F
+/// is not determined ends the search (it says where).
+nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
+                                        const CriticalOutletSettings& s,
+                                        const std::filesystem::path& out)
+{
+  const int rank = dolfinx::MPI::rank(comm);
+  nlohmann::json trials = nlohmann::json::array();
+  int k = 0;
+  auto trial = [&](double width) -> double
+  {
+    Case c = base;
+    c.geometry.outlet_width = width;
+    c.output.plots = false;
+    const auto dir = out / fmt::format("trial_{:02d}_{:.1f}mm", k++, 1e3 * width);
+    const RunResult run = run_case(comm, c, dir);
+    const CollapseAnalysis& a = *run.collapse;
+    const double F = a.determined() and !a.below_range ? a.factor_of_safety() : NAN;
+    trials.push_back({{"outlet_width", width},
+                      {"factor_of_safety", std::isfinite(F) ? nlohmann::json(F) : nlohmann::json()},
+                      {"bracket", {a.F_lo, a.F_hi}},
+                      {"seconds", run.seconds},
+                      {"results", dir.string()}});
+    if (rank == 0)
+      fmt::print("critical-outlet: B = {:.1f} mm -> F = {}\n", 1e3 * width,
+                 std::isfinite(F) ? fmt::format("{:.3f}", F) : "not determined");
+    return F;
+  };
+  nlohmann::json result = {{"case", base.file.string()}, {"tolerance", s.tolerance},
+                           {"method", "F(B) = 1 by regula falsi (Illinois) on the collapse "
+                                      "analysis's factor of safety"}};
+  double lo = s.min_width, hi = s.max_width;
+  double F_lo = trial(lo), F_hi = trial(hi);
+  std::string failure;
+  if (!std::isfinite(F_lo) or !std::isfinite(F_hi))
+    failure = "the factor of safety is not determined at --min or --max";
+  else if (F_lo < 1)
+    failure = fmt::format("it collapses already at --min (F = {:.3f})", F_lo);
+  else if (F_hi >= 1)
+    failure = fmt::format("it stands still at --max (F = {:.3f})", F_hi);
+  int kept = 0; // which end stayed last (-1 lo, +1 hi): Illinois weight
+  while (failure.empty() and hi - lo > s.tolerance)
+  {
+    const double B = lo + (F_lo - 1) / (F_lo - F_hi) * (hi - lo);
+    const double F = trial(std::clamp(B, lo + 0.05 * (hi - lo), hi - 0.05 * (hi - lo)));
+    const double Bt = trials.back()["outlet_width"].get<double>();
+    if (!std::isfinite(F))
+    {
+      failure = fmt::format("the factor of safety is not determined at {:.1f} mm", 1e3 * Bt);
+      break;
+    }
+    if (std::abs(F - 1) < 0.005)
+      lo = hi = Bt;
+    else if (F >= 1)
+    {
+      lo = Bt;
+      F_lo = F;
+      if (kept == 1)
+        F_hi = 1 + 0.5 * (F_hi - 1);
+      kept = 1;
+    }
+    else
+    {
+      hi = Bt;
+      F_hi = F;
+      if (kept == -1)
+        F_lo = 1 + 0.5 * (F_lo - 1);
+      kept = -1;
+    }
+    if (trials.size() > 12)
+      failure = "no bracket within the tolerance after 12 trials";
+  }
+  result["bracketed"] = failure.empty();
+  if (failure.empty())
+  {
+    result["critical_width"] = 0.5 * (lo + hi);
+    result["arches_at"] = lo;
+    result["flows_at"] = hi;
+  }
+  else
+    result["reason"] = failure;
+  result["trials"] = trials;
+  if (rank == 0)
+  {
+    write_json(MPI_COMM_SELF, result, out / "critical_outlet.json");
+    if (failure.empty())
+      fmt::print("critical-outlet: F(B) = 1 at B_crit = {:.1f} mm\n",
+                 1e3 * result["critical_width"].get<double>());
+    else
+      fmt::print("critical-outlet: not bracketed: {}\n", failure);
+  }
+  return result;
+}
+} // namespace
+
 nlohmann::json critical_outlet(MPI_Comm comm, const Case& base,
                                const CriticalOutletSettings& s,
                                const std::filesystem::path& out)
 {
   const int rank = dolfinx::MPI::rank(comm);
   check_settings(s, base.geometry.width);
+  if (base.opening.collapse())
+    return critical_outlet_collapse(comm, base, s, out);
   nlohmann::json trials = nlohmann::json::array();
   int k = 0;
   auto trial = [&](double width)

@@ -1,5 +1,7 @@
 // The smallest outlet that still flows: bisection on the outlet width, each
-// trial a full run (mesh with gmsh, fill, open, verdict).
+// trial a full run (mesh with gmsh, fill, open, verdict). With [opening]
+// model = "collapse": the width where the factor of safety F(B) = 1, by
+// regula falsi on F (fewer runs than a bisection on the verdict).
 #pragma once
 
 #include "case_config.h"

@@ -2,6 +2,7 @@
 // factor of safety of the filled powder with the gate open, against arch
 // theory for uniform cohesion.
 #include "collapse.h"
+#include "critical_outlet.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -65,4 +66,28 @@ TEST(Collapse, WeakPowderCollapsesAndTheFactorScalesWithCohesion)
   EXPECT_LT(weak.factor_of_safety(), 1.0);
   EXPECT_TRUE(strong.stands);
   EXPECT_GT(strong.factor_of_safety(), 2 * weak.factor_of_safety());
+}
+
+TEST(Collapse, CriticalOutletFromFEqualsOneAgreesWithArchTheory)
+{
+  // hopper critical-outlet on a collapse case: F(B) = 1 by regula falsi.
+  // Uniform cohesion 250 Pa: arch theory 0.15-0.19 m; measured 0.1585 m in
+  // five runs (F 1.48 at 0.08 m, 0.83 at 0.20 m).
+  Case cs = test::coarse_case1();
+  cs.model.formulation = "plane_strain";
+  cs.model.material = "mohr_coulomb";
+  cs.walls.theta = 0;
+  cs.filling.layers = 3;
+  cs.material.c0 = 250;
+  cs.material.c1 = 0;
+  cs.solver.newton_rtol = 1e-9;
+  cs.opening.enabled = true;
+  cs.opening.model = "collapse";
+  const auto dir = test::scratch_dir(MPI_COMM_WORLD, "collapse_critical_outlet");
+  const nlohmann::json r = critical_outlet(MPI_COMM_WORLD, cs, {0.08, 0.20, 0.005}, dir);
+  ASSERT_TRUE(r["bracketed"].get<bool>()) << r.dump(1);
+  const double B = r["critical_width"].get<double>();
+  EXPECT_GT(B, 0.13);
+  EXPECT_LT(B, 0.19);
+  EXPECT_LT(r["trials"].size(), 7u); // a bisection to 5 mm takes 2 + 5 runs
 }

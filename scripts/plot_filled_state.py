@@ -5,7 +5,6 @@ results directory and writes filled_state.png.
 
     python3 scripts/plot_filled_state.py results/case1
 """
-import csv
 import json
 import sys
 from pathlib import Path
@@ -16,17 +15,15 @@ import matplotlib.pyplot as plt
 from matplotlib.collections import PolyCollection
 from matplotlib.colors import LogNorm
 
+from final_state_cells import read_cells
+
 
 def main(run_dir):
     run = Path(run_dir)
     title = json.loads((run / "summary.json").read_text()).get("title", "")
-    tris, rho, coh = [], [], []
-    with open(run / "final_state.csv") as f:
-        for r in csv.DictReader(f):
-            tris.append([(float(r["x0"]), float(r["y0"])), (float(r["x1"]), float(r["y1"])),
-                         (float(r["x2"]), float(r["y2"]))])
-            rho.append(float(r["rho"]))
-            coh.append(max(float(r["cohesion"]), 1e-3))
+    tris, rows, _ = read_cells(run)
+    rho = [float(r["rho"]) for r in rows]
+    coh = [max(float(r["cohesion"]), 1e-3) for r in rows]
     fig, axes = plt.subplots(1, 2, figsize=(8, 9))
     for ax, values, label, norm in ((axes[0], rho, "bulk density (kg/m3)", None),
                                     (axes[1], coh, "cohesion c = c0 + c1 s1_hist (Pa)",

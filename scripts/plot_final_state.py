@@ -6,7 +6,6 @@ final_state.png.
 
     python3 scripts/plot_final_state.py results/case1
 """
-import csv
 import json
 import sys
 from pathlib import Path
@@ -17,20 +16,19 @@ import matplotlib.pyplot as plt
 from matplotlib.collections import PolyCollection
 from matplotlib.colors import TwoSlopeNorm
 
+from final_state_cells import read_cells
+
 
 def main(run_dir):
     run = Path(run_dir)
     summary = json.loads((run / "summary.json").read_text())
     fallen, stayed, F = [], [], []
-    with open(run / "final_state.csv") as f:
-        for r in csv.DictReader(f):
-            tri = [(float(r["x0"]), float(r["y0"])), (float(r["x1"]), float(r["y1"])),
-                   (float(r["x2"]), float(r["y2"]))]
-            if r["fallen"] == "1":
-                fallen.append(tri)
-            else:
-                stayed.append(tri)
-                F.append(float(r["failure_indicator"]))
+    for tri, r in zip(*read_cells(run)[:2]):
+        if r["fallen"] == "1":
+            fallen.append(tri)
+        else:
+            stayed.append(tri)
+            F.append(float(r["failure_indicator"]))
     fig, ax = plt.subplots(figsize=(5, 9))
     if stayed:
         lim = max(1.0, max(abs(v) for v in F))

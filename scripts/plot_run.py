@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """All pictures of a `hopper run` results directory in one Python process
 (matplotlib is imported once): wall_pressure.png, and after an opening
-final_state.png and filled_state.png; after an elastoplastic filling
-filled_state.png and plastic_zones.png.
+final_state.png and filled_state.png; after an elastoplastic filling (and
+its collapse analysis) filled_state.png and plastic_zones.png.
 
     python3 scripts/plot_run.py results/case1
 """
@@ -21,8 +21,8 @@ def main(run_dir):
     run = Path(run_dir)
     plot_wall_profile.main(run)
     if (run / "final_state.csv").exists():
-        if "opening" in json.loads((run / "summary.json").read_text()):
-            plot_final_state.main(run)
+        if "verdict" in json.loads((run / "summary.json").read_text()):
+            plot_final_state.main(run)  # the cascade's fallen region and verdict
         plot_filled_state.main(run)
         plot_plastic_zones.main(run)
 

@@ -30,15 +30,16 @@ public:
   }
 
   void set_strength_factor(double F) { _model.set_plastic_parameters(false, F); }
-  /// Off in the search, where not converging is the answer looked for.
-  bool friction_continuation = false;
+  /// Solve each step from its elastic predictor (the gate release).
+  bool from_predictor = false;
 
   plasticity::StepReport solve(LinearSolver& solver,
                                const plasticity::StepSettings& s) override
   {
     NewtonSettings ns{s.rtol, s.max_iterations, s.max_backtracks};
-    ns.friction_continuation = friction_continuation;
-    const NewtonReport r = _model.solve(solver, ns);
+    ns.fallbacks = false; // not converging is the answer looked for
+    const NewtonReport r = from_predictor ? _model.solve_from_elastic_predictor(solver, ns)
+                                          : _model.solve(solver, ns);
     plasticity::StepReport rep;
     rep.converged = r.converged;
     rep.iterations = r.iterations;
@@ -48,9 +49,7 @@ public:
     rep.non_finite = r.non_finite;
     rep.singular = r.singular;
     rep.linear_solver_failed = r.linear_solver_failed;
-    // A linear solve that failed without a PETSc error is ill-conditioned
-    // (the only kind of failure a tangent along a mechanism gives).
-    rep.ill_conditioned = r.linear_solver_failed and !r.non_finite;
+    rep.ill_conditioned = r.poor_solution; // a PETSc error is never a mechanism
     rep.blended_iterations = r.regularised_iterations;
     rep.plastic_fraction = _model.plastic_fractions()[0];
     double m = 0;
@@ -121,18 +120,28 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   };
   model.set_gate_support(1.0);
   body.commit();
+  // A failed release step is a mechanism by the search's own criterion
+  // (limit_analysis.h), with the released fraction of the gate force as the
+  // load parameter.
+  const plasticity::CollapseCriterion& crit = settings.criterion;
+  auto mechanism = [&](const plasticity::StepReport& r, double released, double step_size)
+  {
+    const double runaway = (r.max_increment / std::max(body.max_displacement(), 1e-300))
+                           / (step_size / std::max(released + step_size, 1e-300));
+    return !r.non_finite and (!r.linear_solver_failed or r.ill_conditioned)
+           and r.plastic_fraction >= crit.min_plastic_fraction and runaway >= crit.runaway_factor;
+  };
   auto release = [&](double F) -> bool
   {
+    body.set_strength_factor(F);
     double fraction = 1.0, step = settings.release_step;
     while (fraction > 0)
     {
       const double next = std::max(0.0, fraction - step);
       model.set_gate_support(next);
-      // From the elastic predictor (as in the filling).
-      model.set_plastic_parameters(true);
-      body.solve(solver, s);
-      body.set_strength_factor(F);
       const plasticity::StepReport r = body.solve(solver, s);
+      if (!r.converged and F >= 1.0 and mechanism(r, 1.0 - fraction, fraction - next))
+        A.release_mechanism = true;
       A.gate_release_log.push_back(
           "F = " + std::to_string(F) + ", gate support " + std::to_string(next) + ": "
           + (r.converged ? "converged" : "no convergence") + " in "
@@ -153,6 +162,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
     return true;
   };
   double start = 1.0;
+  body.from_predictor = true; // (as in the filling)
   while (!release(start))
   {
     if (start <= settings.F_min)
@@ -165,7 +175,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
     restore_filled();
     start = std::max(settings.F_min, 0.5 * start);
   }
-  A.stands = start >= 1.0;
+  body.from_predictor = false;
   A.gate_release_seconds
       = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -185,13 +195,18 @@ nlohmann::json to_json(const CollapseAnalysis& a)
   nlohmann::json j = {{"method", "strength reduction (c and tan(phi) divided by F) with the gate open, "
                                  "from the filled state"},
                       {"determined", a.determined()},
-                      {"stands", a.determined() ? nlohmann::json(a.stands) : nlohmann::json()},
+                      {"stands", a.determined() ? nlohmann::json(a.stands)
+                                 : a.release_mechanism ? nlohmann::json(false)
+                                                       : nlohmann::json()},
+                      {"release_mechanism_at_F1", a.release_mechanism},
                       {"factor_of_safety", a.below_range or !a.determined()
                                                ? nlohmann::json()
                                                : nlohmann::json(a.factor_of_safety())},
                       {"bracket", {a.F_lo, a.F_hi}},
                       {"below_range", a.below_range},
                       {"solves", a.search.steps},
+                      {"gate_release_seconds", a.gate_release_seconds},
+                      {"search_seconds", a.search.seconds},
                       {"confirmed", a.search.confirmed},
                       {"unclassified_failures", a.search.unclassified},
                       {"false_brackets", a.search.false_brackets},

@@ -39,6 +39,10 @@ struct CollapseAnalysis
   bool stands = false;             // a plastic equilibrium with the gate open at F = 1
   double F_lo = 0, F_hi = 0;       // equilibrium at F_lo, none at F_hi
   bool below_range = false;        // no equilibrium even at F_min: F < F_min
+  /// Releasing the gate at F = 1 met a mechanism (the collapse criterion
+  /// held on a failed release step): it collapses, even where the search
+  /// below F = 1 does not determine F.
+  bool release_mechanism = false;
   plasticity::CollapseResult search;
   double gate_release_seconds = 0;
   std::vector<std::string> gate_release_log; // one line per strength factor tried

@@ -140,20 +140,9 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
       // and its elastic stress is the fixed point's first guess of it.
       if (model.plastic())
         model.set_plastic_parameters(it == 1);
-      NewtonReport r = model.solve(solver, newton);
-      if (!r.converged and model.plastic() and it > 1 and !r.non_finite)
-      {
-        // Newton from the last iterate can cycle among plastic states;
-        // from the elastic predictor of the same step it converges (the
-        // cohesionless bin and case 1 measured so).
-        rec.newton_iterations.push_back(r.iterations);
-        model.set_plastic_parameters(true);
-        const NewtonReport predictor = model.solve(solver, newton);
-        rec.newton_iterations.push_back(predictor.iterations);
-        model.set_plastic_parameters();
-        if (predictor.converged)
-          r = model.solve(solver, newton);
-      }
+      // (A failed plastic solve is restarted from its elastic predictor
+      // inside HopperModel::solve.)
+      const NewtonReport r = model.solve(solver, newton);
       rec.newton_iterations.push_back(r.iterations);
       if (!r.converged)
       {

@@ -86,10 +86,6 @@ DegreeForms plastic_forms_of_degree(int k)
           "u_p2"};
 }
 
-/// Weight of the elastic tangent in the fallback for a singular consistent
-/// tangent (as in src/plasticity/plastic_problem.cpp).
-constexpr double kTangentBlend = 1e-3;
-
 double sum_over_ranks(MPI_Comm comm, double x)
 {
   double y = 0;
@@ -207,13 +203,18 @@ void HopperModel::set_gate_support(double fraction)
         _gate_reaction[d] = r[d];
     _gate_closed = false;
     _gate_fraction = fraction;
-    rebuild();
+    rebuild(); // applies the support force
     return;
   }
   _gate_fraction = fraction;
+  apply_gate_support();
+}
+
+void HopperModel::apply_gate_support()
+{
   std::vector<T> f(_gate_reaction);
   for (T& x : f)
-    x *= fraction;
+    x *= _gate_fraction;
   _problem->set_nodal_force(std::move(f));
 }
 
@@ -358,19 +359,14 @@ void HopperModel::rebuild()
       _F, _J, _u, BCs{_bc_gate, _bc_walls, _bc_symmetry, _bc_inactive},
       inactive);
   if (!_gate_closed and !_gate_reaction.empty())
-  {
-    std::vector<T> f(_gate_reaction);
-    for (T& x : f)
-      x *= _gate_fraction;
-    _problem->set_nodal_force(std::move(f));
-  }
+    apply_gate_support();
   if (plastic())
   {
     _load = make(_degree == 1 ? form_plastic_equilibrium_load_p1
                               : form_plastic_equilibrium_load_p2, false);
     _problem->set_load(_load);
     _problem->set_state_update([this] { _points->update(_active); });
-    _problem->set_tangent_fallback([this] { _points->regularise_tangent(kTangentBlend); });
+    _problem->set_tangent_fallback([this] { _points->regularise_tangent(plasticity::kTangentBlend); });
   }
 }
 
@@ -380,9 +376,47 @@ NewtonReport HopperModel::solve(LinearSolver& solver,
   auto u = _u->x()->mutable_array();
   const std::vector<T> u_start(u.begin(), u.end());
   NewtonReport report = _problem->solve(solver, settings);
+  if (!report.converged and settings.fallbacks)
+    report = friction_continuation(solver, settings, u_start, report);
+  if (!report.converged and settings.fallbacks and plastic() and !_points->elastic()
+      and !report.non_finite)
+  {
+    // Newton from the last iterate can cycle among plastic states; from
+    // the elastic predictor of the same step it converges (the
+    // cohesionless bin and case 1 measured so).
+    std::copy(u_start.begin(), u_start.end(), u.begin());
+    NewtonReport restart = solve_from_elastic_predictor(solver, settings);
+    restart.iterations += report.iterations;
+    if (restart.converged)
+      restart.message = "converged from the elastic predictor after: " + report.message;
+    else
+      restart.message = report.message + "; from the elastic predictor: " + restart.message;
+    report = restart;
+  }
+  return report;
+}
+
+NewtonReport HopperModel::solve_from_elastic_predictor(LinearSolver& solver,
+                                                       const NewtonSettings& settings)
+{
+  _points->set_elastic(true);
+  const NewtonReport predictor = _problem->solve(solver, settings);
+  _points->set_elastic(false);
+  if (!predictor.converged)
+    return predictor;
+  NewtonReport r = _problem->solve(solver, settings);
+  r.iterations += predictor.iterations;
+  return r;
+}
+
+NewtonReport HopperModel::friction_continuation(LinearSolver& solver,
+                                                const NewtonSettings& settings,
+                                                const std::vector<T>& u_start,
+                                                const NewtonReport& report)
+{
+  auto u = _u->x()->mutable_array();
   const double mu = _constants.at("mu")->value[0];
-  if (report.converged or !report.iteration_limit or mu == 0.0
-      or !settings.friction_continuation)
+  if (!report.iteration_limit or mu == 0.0)
     return report;
 
   // Semismooth Newton on Coulomb friction can cycle between stick and slip
@@ -410,9 +444,10 @@ NewtonReport HopperModel::solve(LinearSolver& solver,
   std::copy(u_start.begin(), u_start.end(), u.begin());
   if (ramp.non_finite)
     return ramp; // a NaN is reported as such
-  report.message += "; friction continuation (mu in " + std::to_string(steps)
+  NewtonReport failed = report;
+  failed.message += "; friction continuation (mu in " + std::to_string(steps)
                     + " steps) failed too: " + ramp.message;
-  return report;
+  return failed;
 }
 
 Reactions HopperModel::reactions()
@@ -442,6 +477,14 @@ Reactions HopperModel::reactions()
     out = {sum_over_ranks(comm, local[0]), sum_over_ranks(comm, local[1])};
   };
   sum_part(*_bc_gate, R.gate);
+  if (!_gate_closed and !_gate_reaction.empty())
+  {
+    // A gate being released (set_gate_support): what is left of its force.
+    std::array<double, 2> local{0, 0};
+    for (std::int32_t d = 0; d < owned; ++d)
+      local[d % 2] += _gate_fraction * _gate_reaction[d];
+    R.gate = {sum_over_ranks(comm, local[0]), sum_over_ranks(comm, local[1])};
+  }
   sum_part(*_bc_walls, R.wall_fixed);
   sum_part(*_bc_symmetry, R.symmetry);
   return R;

@@ -87,12 +87,13 @@ public:
   /// Largest yield excess of the committed state over the owned powder
   /// cells, relative to the stress scale (round-off when admissible).
   double max_yield_excess() const;
-  /// Fraction of the powder's material points that yielded in the last
-  /// committed step, and that ever yielded.
+  /// Fraction of the powder's material points that yield in the state last
+  /// evaluated (after a commit: the committed step), and that ever yielded
+  /// (committed plastic strain).
   std::array<double, 2> plastic_fractions() const;
   /// Per cell (DG0, for output): equivalent plastic strain
-  /// sqrt(2/3 e_p:e_p) (cell mean), 1 where a point yielded in the last
-  /// committed step, the accumulated plastic multiplier (cell mean).
+  /// sqrt(2/3 e_p:e_p) (cell mean), 1 where a point yields in the state
+  /// last evaluated, the accumulated plastic multiplier (cell mean).
   std::shared_ptr<const dolfinx::fem::Function<T>> plastic_strain() const { return _plastic_strain; }
   std::shared_ptr<const dolfinx::fem::Function<T>> yield_flag() const { return _yield_flag; }
   std::shared_ptr<const dolfinx::fem::Function<T>> plastic_multiplier() const { return _multiplier; }
@@ -109,8 +110,14 @@ public:
   void set_gate_support(double fraction);
   bool gate_closed() const { return _gate_closed; }
 
-  /// Equilibrium for the current active set and fields.
+  /// Equilibrium for the current active set and fields. Where Newton
+  /// fails, and settings.fallbacks: friction continuation, then (with
+  /// plasticity) the restart from the elastic predictor.
   NewtonReport solve(LinearSolver& solver, const NewtonSettings& settings);
+  /// Plasticity: the same increment with the return mapping off, then
+  /// elastoplastic Newton from that elastic state.
+  NewtonReport solve_from_elastic_predictor(LinearSolver& solver,
+                                            const NewtonSettings& settings);
   Reactions reactions();
   /// Evaluate the stress expression into the DG0 tensor field.
   void update_stress();
@@ -185,6 +192,9 @@ private:
       _yield_flag, _multiplier;
   std::shared_ptr<dolfinx::fem::Form<T>> _load;
   void update_plastic_fields();
+  void apply_gate_support();   // the nodal force of a gate being released
+  NewtonReport friction_continuation(LinearSolver& solver, const NewtonSettings& settings,
+                                     const std::vector<T>& u_start, const NewtonReport& failed);
 };
 
 } // namespace hopper

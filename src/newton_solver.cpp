@@ -456,6 +456,7 @@ NewtonReport NonlinearProblem::solve(LinearSolver& solver,
       report.message = e.what();
       report.singular = e.singular_factorisation;
       report.linear_solver_failed = !e.singular_factorisation;
+      report.poor_solution = std::isfinite(e.relative_residual);
       return report;
     }
     ++report.iterations;

@@ -54,10 +54,11 @@ struct NewtonSettings
   double rtol = 1e-9;        // ||F|| <= rtol ||F(0)||
   int max_iterations = 50;
   int max_backtracks = 8;    // step 1, 1/2, ... 1/2^8
-  /// HopperModel::solve: retry a solve that hit max_iterations with the
-  /// wall friction ramped up (a cycling stick/slip set). Off in a collapse
-  /// search, where not converging is the answer looked for.
-  bool friction_continuation = true;
+  /// HopperModel::solve: retry a failed solve with the wall friction ramped
+  /// up (a cycling stick/slip set), and with plasticity from the elastic
+  /// predictor. Off in a collapse search, where not converging is the
+  /// answer looked for.
+  bool fallbacks = true;
 };
 
 struct NewtonReport
@@ -74,6 +75,10 @@ struct NewtonReport
   /// rigid mode). The only failure that may mean "no equilibrium".
   bool singular = false;
   bool linear_solver_failed = false; // any other failed linear solve: never physics
+  /// The failed linear solve ran but was inaccurate (a true residual was
+  /// measured): an ill-conditioned tangent, as along a plastic mechanism;
+  /// not a PETSc error. (Counted in linear_solver_failed or singular too.)
+  bool poor_solution = false;
   int regularised_iterations = 0;    // solved with the fallback tangent
 };
 

@@ -254,9 +254,12 @@ void print_report(MPI_Comm comm, const RunResult& r,
   {
     const CollapseAnalysis& a = *r.collapse;
     if (!a.determined())
-      fmt::print("  opening (collapse analysis): F NOT DETERMINED: equilibrium up to F = {:.3f}, "
+      fmt::print("  opening (collapse analysis): {}F NOT DETERMINED: equilibrium up to F = {:.3f}, "
                  "beyond it Newton failed without a mechanism ({} such failures; the collapse "
                  "criterion did not hold; summary.json opening.collapse.log)\n",
+                 a.release_mechanism ? "COLLAPSES (a mechanism when the gate is released at "
+                                       "F = 1); "
+                                     : "",
                  a.F_lo, a.search.unclassified);
     else if (a.below_range)
       fmt::print("  opening (collapse analysis): no plastic equilibrium with the gate open even "

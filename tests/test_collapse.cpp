@@ -45,6 +45,10 @@ TEST(Collapse, UniformCohesionArchesBelowTheArchTheoryWidthAndNotAbove)
   const CollapseAnalysis wide = factor_of_safety(250.0, 0.20);
   EXPECT_TRUE(narrow.stands);
   EXPECT_FALSE(wide.stands);
+  // The wide outlet's collapse shows already when the gate is released at
+  // F = 1 (the collapse criterion on the failed release step).
+  EXPECT_FALSE(narrow.release_mechanism);
+  EXPECT_TRUE(wide.release_mechanism);
   EXPECT_GT(narrow.factor_of_safety(), 1.05);
   EXPECT_LT(wide.factor_of_safety(), 0.95);
   // The brackets are tight and the last trial beyond them was confirmed.
@@ -56,16 +60,21 @@ TEST(Collapse, UniformCohesionArchesBelowTheArchTheoryWidthAndNotAbove)
   }
 }
 
-TEST(Collapse, WeakPowderCollapsesAndTheFactorScalesWithCohesion)
+TEST(Collapse, WeakPowderCollapsesAtTheGateReleaseAndStrongerPowderStands)
 {
   // c = 20 Pa spans about 12-18 mm by arch theory: an 80 mm outlet
-  // collapses (F < 1); ten times the cohesion stands with a larger F.
+  // collapses, a mechanism when the gate is released at F = 1 (measured:
+  // 0.46-19 m increments, 34-75 % yielding); the search below F = 1 finds
+  // equilibrium up to F = 0.435 and no confirmed mechanism above it, so F
+  // itself is not determined. Ten times the cohesion stands with F = 1.48.
   const CollapseAnalysis weak = factor_of_safety(20.0, 0.08);
   const CollapseAnalysis strong = factor_of_safety(250.0, 0.08);
+  EXPECT_TRUE(weak.release_mechanism);
   EXPECT_FALSE(weak.stands);
-  EXPECT_LT(weak.factor_of_safety(), 1.0);
+  EXPECT_LT(weak.F_lo, 1.0);
+  EXPECT_TRUE(strong.determined());
   EXPECT_TRUE(strong.stands);
-  EXPECT_GT(strong.factor_of_safety(), 2 * weak.factor_of_safety());
+  EXPECT_GT(strong.factor_of_safety(), 2 * weak.F_lo);
 }
 
 TEST(Collapse, CriticalOutletFromFEqualsOneAgreesWithArchTheory)

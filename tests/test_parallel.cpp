@@ -115,14 +115,12 @@ FillSummary fill_on(MPI_Comm comm, const Case& c, const std::filesystem::path& m
   s.s1_hist_sum = hsum;
   return s;
 }
-} // namespace
 
-TEST(ParallelFilling, DistributedFillingMatchesSerial)
+/// A fill on 2 ranks against the same fill on 1: the same fixed point, the
+/// same supports, the same material state.
+void expect_same_filling(const Case& c, const std::string& name)
 {
-  REQUIRE_RANKS(2);
-  Case c = test::coarse_case1();
-  c.filling.layers = 3;
-  const auto msh = test::hopper_msh(MPI_COMM_WORLD, c, "parallel_filling");
+  const auto msh = test::hopper_msh(MPI_COMM_WORLD, c, name);
   const FillSummary dist = fill_on(MPI_COMM_WORLD, c, msh);
   const FillSummary serial = fill_on(MPI_COMM_SELF, c, msh);
   EXPECT_EQ(dist.fixed_point_iterations, serial.fixed_point_iterations);
@@ -136,13 +134,24 @@ TEST(ParallelFilling, DistributedFillingMatchesSerial)
   }
   EXPECT_NEAR(dist.rho_max, serial.rho_max, 1e-9 * serial.rho_max);
   EXPECT_NEAR(dist.s1_hist_sum, serial.s1_hist_sum, 1e-8 * serial.s1_hist_sum);
+  EXPECT_DOUBLE_EQ(dist.yielded_fraction, serial.yielded_fraction); // 0 when elastic
+  if (c.model.plastic())
+    EXPECT_GT(serial.yielded_fraction, 0.0);
+}
+} // namespace
+
+TEST(ParallelFilling, DistributedFillingMatchesSerial)
+{
+  REQUIRE_RANKS(2);
+  Case c = test::coarse_case1();
+  c.filling.layers = 3;
+  expect_same_filling(c, "parallel_filling");
 }
 
 TEST(ParallelFilling, DistributedPlasticFillingMatchesSerial)
 {
   // The elastoplastic fill (material points per rank, their coefficients on
-  // each rank's cells) on 2 ranks against 1: the same fixed point, the same
-  // supports, and the same material points yield.
+  // each rank's cells): also the same material points yield.
   REQUIRE_RANKS(2);
   Case c = test::coarse_case1();
   c.filling.layers = 3;
@@ -150,19 +159,5 @@ TEST(ParallelFilling, DistributedPlasticFillingMatchesSerial)
   c.model.material = "mohr_coulomb";
   c.walls.theta = 0;
   c.opening.enabled = false;
-  const auto msh = test::hopper_msh(MPI_COMM_WORLD, c, "parallel_plastic_filling");
-  const FillSummary dist = fill_on(MPI_COMM_WORLD, c, msh);
-  const FillSummary serial = fill_on(MPI_COMM_SELF, c, msh);
-  EXPECT_EQ(dist.fixed_point_iterations, serial.fixed_point_iterations);
-  const double W = serial.R.weight;
-  EXPECT_NEAR(dist.R.weight, W, 1e-9 * W);
-  for (int k = 0; k < 2; ++k)
-  {
-    EXPECT_NEAR(dist.R.gate[k], serial.R.gate[k], 1e-7 * W);
-    EXPECT_NEAR(dist.R.wall_converging[k], serial.R.wall_converging[k], 1e-7 * W);
-  }
-  EXPECT_NEAR(dist.rho_max, serial.rho_max, 1e-9 * serial.rho_max);
-  EXPECT_NEAR(dist.s1_hist_sum, serial.s1_hist_sum, 1e-7 * serial.s1_hist_sum);
-  EXPECT_GT(serial.yielded_fraction, 0.0);
-  EXPECT_DOUBLE_EQ(dist.yielded_fraction, serial.yielded_fraction);
+  expect_same_filling(c, "parallel_plastic_filling");
 }

@@ -31,6 +31,11 @@
 namespace hopper::plasticity
 {
 
+/// Weight beta of the elastic tangent in the fallback for a singular
+/// consistent tangent, (1 - beta) C_t + beta C_el (a modified Newton
+/// direction; convergence then linear at rate ~beta).
+constexpr double kTangentBlend = 1e-3;
+
 class MaterialPoints
 {
 public:
@@ -55,6 +60,7 @@ public:
   /// Elastic only (no return mapping) until switched off: the elastic
   /// predictor of a fixed point whose strength follows the stress.
   void set_elastic(bool elastic) { _elastic_only = elastic; }
+  bool elastic() const { return _elastic_only; }
 
   /// Evaluate the strain of the current displacement at the points of
   /// `cells` (a rank may have none), run the return mapping there, and

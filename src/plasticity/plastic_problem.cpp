@@ -21,8 +21,6 @@ namespace dl = dolfinx;
 
 namespace
 {
-/// Weight of the elastic tangent in the fallback for a singular tangent.
-constexpr double kTangentBlend = 1e-3;
 
 void mark_modified(Vec v)
 {

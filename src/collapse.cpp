@@ -208,6 +208,8 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"gate_release_seconds", a.gate_release_seconds},
                       {"search_seconds", a.search.seconds},
                       {"confirmed", a.search.confirmed},
+                      {"confirmed_by_converged_path", a.search.confirmed_by_path},
+                      {"path_compliance_ratio", {a.search.path_compliance, a.search.path_compliance_at}},
                       {"unclassified_failures", a.search.unclassified},
                       {"false_brackets", a.search.false_brackets},
                       {"gate_release", a.gate_release_log},

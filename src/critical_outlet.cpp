@@ -58,6 +58,7 @@ nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
     trials.push_back({{"outlet_width", width},
                       {"factor_of_safety", std::isfinite(F) ? nlohmann::json(F) : nlohmann::json()},
                       {"bracket", {a.F_lo, a.F_hi}},
+                      {"arch_theory", run.arch ? to_json(*run.arch) : nlohmann::json()},
                       {"seconds", run.seconds},
                       {"results", dir.string()}});
     if (rank == 0)

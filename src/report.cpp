@@ -178,7 +178,11 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
            {"yielded_fraction", last.yielded_fraction}};
   }
   if (r.collapse)
+  {
     s["opening"] = {{"model", "collapse"}, {"collapse", to_json(*r.collapse)}};
+    if (r.arch)
+      s["opening"]["arch_theory"] = to_json(*r.arch);
+  }
   if (r.opening)
   {
     const OpeningResult& o = *r.opening;
@@ -269,6 +273,11 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "(equilibrium at {:.3f}, none at {:.3f}; {} solves)\n",
                  a.stands ? "STANDS over the outlet" : "COLLAPSES", a.factor_of_safety(), a.F_lo,
                  a.F_hi, a.search.steps);
+    if (r.arch and r.arch->B_arch > 0)
+      fmt::print("  arch theory over the outlet: B_arch = {:.1f} mm (H {:.2f}, sigma_c {:.0f} Pa "
+                 "from c {:.0f} Pa, rho {:.0f} kg/m3): the outlet is {:.2f} B_arch\n",
+                 1e3 * r.arch->B_arch, r.arch->H, r.arch->sigma_c, r.arch->cohesion,
+                 r.arch->density, r.arch->width_ratio);
   }
   if (r.wall.K_straight_wall_mean)
     fmt::print("  wall K {:.2f} .. {:.2f} (straight wall mean {:.3f})\n", r.wall.K_range_wall[0],

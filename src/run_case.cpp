@@ -179,6 +179,7 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
   // 4. Opening as a collapse analysis: the gate goes; F by strength reduction.
   if (c.opening.enabled and c.opening.collapse())
   {
+    run.arch = arch_over_outlet(model, c); // as filled: before the gate goes
     run.collapse = collapse_outlet(model, solver, newton, CollapseSettings{});
     model.update_stress();
     FieldWriter opening_fields(model, results.path() / "opening.xdmf");

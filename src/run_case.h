@@ -4,6 +4,7 @@
 // and the terminal report.
 #pragma once
 
+#include "arch_reference.h"
 #include "case_config.h"
 #include "filling.h"
 #include "collapse.h"
@@ -62,6 +63,7 @@ struct RunResult
   WallSummary wall;
   std::optional<OpeningResult> opening;  // the brittle cascade (none if disabled)
   std::optional<CollapseAnalysis> collapse; // [opening] model = "collapse"
+  std::optional<ArchReference> arch;        // ... and arch theory beside it
   std::vector<Timing> timings;
   double peak_memory_max_rank_mb = 0, peak_memory_all_ranks_mb = 0;
   double seconds = 0;                    // the computation, without the pictures

@@ -138,6 +138,8 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
   s.max_iterations = crit.max_iterations;
   double lo = start, hi = INFINITY, dp = step;
   enum Outcome { converged, beyond, unclassified };
+  bool last_solver_error = false; // the last attempt: NaN or a failed linear solve
+  std::vector<std::pair<double, double>> path; // (p, compliance ratio) of converged steps
   auto attempt = [&](double p) -> Outcome
   {
     const double u_ref = P.max_displacement();
@@ -158,6 +160,7 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
       o = beyond;
     else
       o = unclassified;
+    last_solver_error = rep.non_finite or (rep.linear_solver_failed and !rep.ill_conditioned);
     std::ostringstream line;
     line << "p = " << p << ": "
          << (o == converged ? "converged" : o == beyond ? "NO EQUILIBRIUM" : "solver failure")
@@ -170,6 +173,7 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     if (o == converged)
     {
       P.commit();
+      path.emplace_back(p, runaway);
       ++R.converged_steps;
       R.newton_iterations += rep.iterations;
       R.max_newton_converged = std::max(R.max_newton_converged, rep.iterations);
@@ -193,6 +197,19 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     lo = mid;
     return trial(p, depth + 1);
   };
+  // The bracket's upper end and how it was judged: the outcome of its last
+  // attempt, and the lo that attempt started from (a trial that substeps
+  // moves lo first, so its last attempt is always from the lo it returns).
+  Outcome hi_outcome = unclassified;
+  bool hi_solver_error = false;
+  double hi_from = NAN;
+  auto set_hi = [&](double p, Outcome o)
+  {
+    hi = p;
+    hi_outcome = o;
+    hi_solver_error = last_solver_error;
+    hi_from = lo;
+  };
   // Increase until collapse, then bisect; every trial from the state at lo.
   while (!(hi - lo <= crit.relative_bracket * lo))
   {
@@ -201,13 +218,13 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     if (o == converged)
       lo = target;
     else if (o == beyond)
-      hi = target;
+      set_hi(target, o);
     else if (std::isinf(hi) and dp > crit.relative_bracket * lo)
       dp *= 0.5; // a solver failure before any collapse: smaller increments
     else
     {
       ++R.unclassified; // conservative: treated as beyond, but counted
-      hi = target;
+      set_hi(target, o);
     }
     if (R.steps > 200)
       throw std::runtime_error("find_collapse: no bracket after 200 steps");
@@ -224,7 +241,7 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     {
       if (o == unclassified)
         ++R.unclassified;
-      R.confirmed = o == beyond;
+      set_hi(hi, o);
       break;
     }
     ++R.false_brackets;
@@ -241,12 +258,30 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
       {
         if (o2 == unclassified)
           ++R.unclassified;
-        hi = target;
+        set_hi(target, o2);
       }
       if (R.steps > 300)
         throw std::runtime_error("find_collapse: no bracket after 300 steps");
     }
   }
+  // Confirmed: hi's last attempt started from the final lo (the re-test,
+  // or a bisection step after the last move of lo) and was beyond
+  // collapse; or it failed otherwise, not by a solver error, and the
+  // converged branch just below lo had lost its stiffness.
+  if (hi_from == lo)
+  {
+    R.confirmed = hi_outcome == beyond;
+    if (hi_outcome == unclassified and !hi_solver_error)
+      for (const auto& [p, ratio] : path)
+        if (p >= (1 - crit.path_window) * lo and p <= lo and ratio >= crit.runaway_factor)
+          R.confirmed = R.confirmed_by_path = true;
+  }
+  for (const auto& [p, ratio] : path)
+    if (ratio > R.path_compliance)
+    {
+      R.path_compliance = ratio;
+      R.path_compliance_at = p;
+    }
   R.lo = lo;
   R.hi = hi;
   R.seconds = seconds_since(t0);

@@ -35,6 +35,15 @@
 // converges the bracket was false (CollapseResult::false_brackets) and the
 // search continues upwards; CollapseResult::confirmed: the final re-test
 // was beyond collapse.
+// Second confirmation, on converged states only (the displacement-strength
+// curve going vertical, Griffiths & Lane 1999 fig. 5): when the final
+// re-test fails without being judged a mechanism (non-associated flow near
+// the limit: Newton stalls with |R| ~ 1 and an iterate that has not run
+// away yet), the bracket is still a mechanism if a CONVERGED step within
+// CollapseCriterion::path_window below the final lo had an incremental
+// compliance of at least runaway_factor times the secant one: the body
+// was already losing its stiffness on the equilibrium branch
+// (CollapseResult::confirmed_by_path).
 #pragma once
 
 #include "plasticity/plastic_problem.h"
@@ -76,6 +85,9 @@ struct CollapseCriterion
   /// means the bracket sat at a premature Newton failure, and the search
   /// continues upwards (at most this many times).
   int confirmations = 3;
+  /// Converged steps with p >= (1 - path_window) lo count for the
+  /// confirmation by the converged path.
+  double path_window = 0.05;
 };
 
 struct CollapseResult
@@ -88,6 +100,12 @@ struct CollapseResult
   int unclassified = 0;          // failures that were not a mechanism
   int false_brackets = 0;        // hi re-tested from the final lo converged
   bool confirmed = false;        // the final hi, re-tested from lo, is a mechanism
+  /// ... or it failed, and a converged step just below lo lost its
+  /// stiffness (see the header comment); implies confirmed.
+  bool confirmed_by_path = false;
+  /// Largest compliance ratio of a converged step (p_start, p], and the
+  /// p at which it was seen.
+  double path_compliance = 0, path_compliance_at = 0;
   std::vector<std::string> log;  // one line per step
   double seconds = 0;
   double value() const { return 0.5 * (lo + hi); }

@@ -1,0 +1,76 @@
+#include "arch_reference.h"
+
+#include "analytic/radial_stress_field.h"
+
+#include <dolfinx/mesh/utils.h>
+
+#include <cmath>
+
+namespace hopper
+{
+
+ArchReference arch_over_outlet(const HopperModel& model, const Case& c)
+{
+  ArchReference a;
+  const double B = c.geometry.outlet_width;
+  a.region_height = 0.5 * B;
+  const auto& mesh = *model.mesh();
+  const auto& x = mesh.geometry().x();
+  const auto& dofmap = mesh.geometry().dofmap();
+  const std::int32_t owned = mesh.topology().index_map(2)->size_local();
+  const MaterialState& m = model.material();
+  auto cell_value = [&](const dolfinx::fem::Function<T>& f, std::int32_t cell)
+  { return f.x()->array()[model.cell_space()->dofmap()->cell_dofs(cell)[0]]; };
+  // The outlet is centred on x = 0 (the symmetry line of a half model).
+  std::array<double, 3> sum = {0, 0, 0}; // area, area c, area rho
+  for (std::int32_t cell : model.powder_cells())
+  {
+    if (cell >= owned)
+      continue;
+    auto nodes = dofmap.links(cell);
+    const double* p0 = &x[3 * nodes[0]];
+    const double* p1 = &x[3 * nodes[1]];
+    const double* p2 = &x[3 * nodes[2]];
+    const double xc = (p0[0] + p1[0] + p2[0]) / 3, yc = (p0[1] + p1[1] + p2[1]) / 3;
+    if (std::abs(xc) > 0.5 * B or yc > a.region_height)
+      continue;
+    const double area
+        = 0.5 * std::abs((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1]));
+    sum[0] += area;
+    sum[1] += area * cell_value(*m.cohesion(), cell);
+    sum[2] += area * cell_value(*m.rho(), cell);
+  }
+  MPI_Allreduce(MPI_IN_PLACE, sum.data(), 3, MPI_DOUBLE, MPI_SUM, mesh.comm());
+  a.area = sum[0];
+  if (!(a.area > 0))
+    return a; // no powder over the outlet: no arch to speak of
+  a.cohesion = sum[1] / a.area;
+  a.density = sum[2] / a.area;
+  const double phi = std::atan(c.material.m);
+  a.friction_angle_deg = phi * 180.0 / M_PI;
+  a.sigma_c = 2 * a.cohesion * std::cos(phi) / (1 - std::sin(phi));
+  a.half_angle_deg = c.geometry.half_angle_deg();
+  a.H = analytic::arching_function_H(analytic::ChannelShape::plane, a.half_angle_deg);
+  a.B_arch = a.H * a.sigma_c / (a.density * c.model.gravity);
+  a.width_ratio = B / a.B_arch;
+  return a;
+}
+
+nlohmann::json to_json(const ArchReference& a)
+{
+  return {{"method", "Jenike's self-weight arch B_arch = H(alpha) sigma_c / (rho g), "
+                     "sigma_c = 2 c cos(phi) / (1 - sin(phi)), c and rho the filled state's "
+                     "area means over the outlet (|x| <= B/2, y <= B/2)"},
+          {"B_arch", a.B_arch},
+          {"outlet_over_B_arch", a.width_ratio},
+          {"H", a.H},
+          {"half_angle_deg", a.half_angle_deg},
+          {"sigma_c", a.sigma_c},
+          {"cohesion", a.cohesion},
+          {"density", a.density},
+          {"friction_angle_deg", a.friction_angle_deg},
+          {"region_height", a.region_height},
+          {"region_area", a.area}};
+}
+
+} // namespace hopper

@@ -105,6 +105,7 @@ add_library(hopper_core STATIC
   src/plasticity/limit_analysis.cpp
   src/collapse.cpp
   src/arch_reference.cpp
+  src/mechanism.cpp
   ${FORMS_DIR}/equilibrium.c
   ${FORMS_DIR}/plastic_equilibrium.c
   ${FORMS_DIR}/plasticity.c

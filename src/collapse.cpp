@@ -1,6 +1,7 @@
 #include "collapse.h"
 
 #include <dolfinx/common/Timer.h>
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <chrono>
@@ -32,6 +33,8 @@ public:
   void set_strength_factor(double F) { _model.set_plastic_parameters(false, F); }
   /// Solve each step from its elastic predictor (the gate release).
   bool from_predictor = false;
+  /// u - u_n of the last step that did not converge.
+  std::vector<double> failed_increment;
 
   plasticity::StepReport solve(LinearSolver& solver,
                                const plasticity::StepSettings& s) override
@@ -57,6 +60,12 @@ public:
     for (std::size_t i = 0; i < u.size(); ++i)
       m = std::max(m, std::abs(u[i] - _u_n[i]));
     rep.max_increment = max_over_ranks(_model.mesh()->comm(), m);
+    if (!r.converged) // the mechanism, if this was beyond collapse
+    {
+      failed_increment.resize(u.size());
+      for (std::size_t i = 0; i < u.size(); ++i)
+        failed_increment[i] = u[i] - _u_n[i];
+    }
     return rep;
   }
 
@@ -89,8 +98,8 @@ private:
 } // namespace
 
 CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
-                                 const NewtonSettings& newton, const CollapseSettings& settings,
-                                 bool verbose)
+                                 const NewtonSettings& newton, const Geometry& g,
+                                 const CollapseSettings& settings, bool verbose)
 {
   dolfinx::common::Timer timer("hopper: collapse analysis");
   CollapseAnalysis A;
@@ -161,6 +170,20 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
     }
     return true;
   };
+  // The mechanism: the last step that did not converge (the bracket's
+  // re-test from the final lo when it was confirmed; a release step when
+  // even F_min does not stand).
+  auto record_mechanism = [&]
+  {
+    if (body.failed_increment.empty())
+      return;
+    A.mechanism_field = std::make_shared<dolfinx::fem::Function<T>>(
+        model.displacement()->function_space());
+    A.mechanism_field->name = "collapse_mechanism";
+    auto m = A.mechanism_field->x()->mutable_array();
+    std::copy(body.failed_increment.begin(), body.failed_increment.end(), m.begin());
+    A.mechanism = describe_mechanism(model, CellGraph(model), *A.mechanism_field, g);
+  };
   double start = 1.0;
   body.from_predictor = true; // (as in the filling)
   while (!release(start))
@@ -170,6 +193,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
       A.below_range = true;
       A.F_lo = 0;
       A.F_hi = settings.F_min;
+      record_mechanism();
       return A;
     }
     restore_filled();
@@ -179,6 +203,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   A.gate_release_seconds
       = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
+  body.failed_increment.clear(); // the mechanism is the search's, not the release's
   A.search = plasticity::find_collapse(
       body, solver, [&](double F) { body.set_strength_factor(F); }, start,
       settings.step * start, s, settings.criterion);
@@ -187,17 +212,50 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   A.stands = A.F_lo >= 1.0;
   body.set_strength_factor(A.F_lo); // the state left is the one at F_lo
   body.rollback();
+  record_mechanism();
   return A;
+}
+
+CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
+{
+  const Mechanism& m = a.mechanism;
+  const std::string shape = m.found ? m.why : "no mechanism was recorded";
+  if (a.determined() and !a.below_range and a.stands)
+    return {"arching",
+            fmt::format("the powder over the outlet stands with the gate open: factor of safety "
+                        "F = {:.3f} >= 1. With its strength divided by F it would fail so: {}",
+                        a.factor_of_safety(), shape)};
+  if (a.stands)
+    return {"arching",
+            fmt::format("the powder over the outlet stands with the gate open: it is in "
+                        "equilibrium with its strength divided by {:.3f}, so F >= {:.3f} "
+                        "(beyond it Newton failed without a confirmed mechanism, so F itself is "
+                        "not determined)",
+                        a.F_lo, a.F_lo)};
+  if (!a.verdict_determined())
+    return {"undetermined",
+            fmt::format("equilibrium up to F = {:.3f}; beyond it Newton failed without a "
+                        "mechanism, so F is not determined", a.F_lo)};
+  const std::string F = a.below_range ? fmt::format("F < {:.2f}", a.F_hi)
+                        : a.determined() ? fmt::format("F = {:.3f} < 1", a.factor_of_safety())
+                                         : std::string("a mechanism when the gate is released");
+  const std::string outcome = m.pattern == "mass flow" or m.pattern == "funnel flow"
+                                  ? m.pattern
+                                  : std::string("flow");
+  return {outcome, fmt::format("the powder over the outlet collapses ({}): {}", F, shape)};
 }
 
 nlohmann::json to_json(const CollapseAnalysis& a)
 {
-  nlohmann::json j = {{"method", "strength reduction (c and tan(phi) divided by F) with the gate open, "
+  const CollapseVerdict v = collapse_verdict(a);
+  nlohmann::json j = {{"verdict", v.outcome},
+                      {"why", v.why},
+                      {"method", "strength reduction (c and tan(phi) divided by F) with the gate open, "
                                  "from the filled state"},
                       {"determined", a.determined()},
-                      {"stands", a.determined() ? nlohmann::json(a.stands)
-                                 : a.release_mechanism ? nlohmann::json(false)
-                                                       : nlohmann::json()},
+                      {"stands", a.verdict_determined() ? nlohmann::json(a.stands)
+                                                        : nlohmann::json()},
+                      {"factor_of_safety_at_least", a.F_lo},
                       {"release_mechanism_at_F1", a.release_mechanism},
                       {"factor_of_safety", a.below_range or !a.determined()
                                                ? nlohmann::json()
@@ -212,6 +270,7 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"path_compliance_ratio", {a.search.path_compliance, a.search.path_compliance_at}},
                       {"unclassified_failures", a.search.unclassified},
                       {"false_brackets", a.search.false_brackets},
+                      {"mechanism", to_json(a.mechanism)},
                       {"gate_release", a.gate_release_log},
                       {"log", a.search.log}};
   return j;

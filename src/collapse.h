@@ -8,12 +8,13 @@
 // F >= 1: what is over the outlet stands; F < 1: it collapses.
 //
 // Not built yet (docs/known_limits.md): tearing (cells at the tension
-// cut-off on the cavity surface detaching), the mechanism's classification
-// (mass flow, funnel flow, rat-hole), the flow consolidation state.
+// cut-off on the cavity surface detaching) and rat-holing (the channel
+// emptied and the remainder analysed again).
 #pragma once
 
 #include "case_config.h"
 #include "hopper_model.h"
+#include "mechanism.h"
 #include "plasticity/limit_analysis.h"
 
 #include <nlohmann/json.hpp>
@@ -46,18 +47,37 @@ struct CollapseAnalysis
   plasticity::CollapseResult search;
   double gate_release_seconds = 0;
   std::vector<std::string> gate_release_log; // one line per strength factor tried
+  /// The displacement increment of the last step beyond collapse (from the
+  /// last equilibrium; empty if none was recorded) and what it shows.
+  std::shared_ptr<dolfinx::fem::Function<T>> mechanism_field;
+  Mechanism mechanism;
   double factor_of_safety() const { return 0.5 * (F_lo + F_hi); }
   /// The bracket's upper end is a mechanism (the collapse criterion held on
   /// its re-test); else F_hi is where Newton failed for another reason and
   /// F is not determined (docs/known_limits.md).
   bool determined() const { return below_range or search.confirmed; }
+  /// The verdict is proven even where F is not: a converged plastic
+  /// equilibrium with the gate open at F_lo >= 1 shows that it stands (F is
+  /// then at least F_lo), a confirmed mechanism below 1 that it collapses.
+  bool verdict_determined() const { return determined() or stands or release_mechanism; }
 };
 
-/// From the filled, committed plastic state: open the gate and find F.
+/// From the filled, committed plastic state: open the gate and find F,
+/// and describe the mechanism (the hopper's geometry `g` for its walls).
 /// The model is left in the state at F_lo (the last equilibrium).
 CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
-                                 const NewtonSettings& newton, const CollapseSettings& settings,
-                                 bool verbose = false);
+                                 const NewtonSettings& newton, const Geometry& g,
+                                 const CollapseSettings& settings = {}, bool verbose = false);
+
+/// The verdict of a collapse analysis: "arching" (it stands, F >= 1),
+/// "mass flow" / "funnel flow" (it collapses and the mechanism says which),
+/// "flow" (it collapses over the outlet and the mechanism stays local: what
+/// follows the first dome is not analysed), or "undetermined"; and why.
+struct CollapseVerdict
+{
+  std::string outcome, why;
+};
+CollapseVerdict collapse_verdict(const CollapseAnalysis& a);
 
 nlohmann::json to_json(const CollapseAnalysis& a);
 

@@ -37,8 +37,9 @@ namespace
 {
 /// The collapse model's critical outlet: the width where the factor of
 /// safety F(B) = 1, by regula falsi on F(B) - 1 (Illinois: the end that
-/// stays is halved in weight), from F(min) >= 1 > F(max). A trial whose F
-/// is not determined ends the search (it says where).
+/// stays is halved in weight), from F(min) >= 1 > F(max). A trial that
+/// stands without a determined F counts with its lower bound F_lo; one
+/// whose F is not determined otherwise ends the search (it says where).
 nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
                                         const CriticalOutletSettings& s,
                                         const std::filesystem::path& out)
@@ -54,16 +55,24 @@ nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
     const auto dir = out / fmt::format("trial_{:02d}_{:.1f}mm", k++, 1e3 * width);
     const RunResult run = run_case(comm, c, dir);
     const CollapseAnalysis& a = *run.collapse;
-    const double F = a.determined() and !a.below_range ? a.factor_of_safety() : NAN;
+    // Where F is not determined but the powder stands (an equilibrium at
+    // F_lo >= 1), F_lo is a lower bound of F and stands in for it.
+    const bool bound = !a.determined() and a.stands;
+    const double F = a.determined() and !a.below_range ? a.factor_of_safety()
+                     : bound                           ? a.F_lo
+                                                       : NAN;
     trials.push_back({{"outlet_width", width},
                       {"factor_of_safety", std::isfinite(F) ? nlohmann::json(F) : nlohmann::json()},
+                      {"factor_of_safety_is_lower_bound", bound},
                       {"bracket", {a.F_lo, a.F_hi}},
                       {"arch_theory", run.arch ? to_json(*run.arch) : nlohmann::json()},
                       {"seconds", run.seconds},
                       {"results", dir.string()}});
     if (rank == 0)
-      fmt::print("critical-outlet: B = {:.1f} mm -> F = {}\n", 1e3 * width,
-                 std::isfinite(F) ? fmt::format("{:.3f}", F) : "not determined");
+      fmt::print("critical-outlet: B = {:.1f} mm -> F {}\n", 1e3 * width,
+                 !std::isfinite(F) ? "not determined"
+                 : bound           ? fmt::format(">= {:.3f} (stands; F not determined)", F)
+                                   : fmt::format("= {:.3f}", F));
     return F;
   };
   nlohmann::json result = {{"case", base.file.string()}, {"tolerance", s.tolerance},

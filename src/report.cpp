@@ -67,6 +67,20 @@ const AnalyticQuote::Fit* find_fit(const AnalyticQuote& a, const std::string& na
       return &f;
   return nullptr;
 }
+
+/// Jenike beside the model's verdict: his flow pattern and arching answer.
+void print_jenike(const AnalyticQuote& a)
+{
+  const auto* intercept = find_fit(a, "with_intercept");
+  const auto* origin = find_fit(a, "through_origin");
+  if (a.flow_factor and intercept and origin)
+    fmt::print("  Jenike (plane flow, ff {:.3f}, {} hopper): {} with the intercept fit "
+               "(B_min {}), {} through the origin\n",
+               *a.flow_factor, a.flow_pattern, intercept->verdict_for_this_outlet,
+               intercept->B_min ? fmt::format("{:.3f} m", *intercept->B_min)
+                                : std::string("none"),
+               origin->verdict_for_this_outlet);
+}
 } // namespace
 
 AnalyticQuote quote_analytic(const json& a)
@@ -182,6 +196,9 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
     s["opening"] = {{"model", "collapse"}, {"collapse", to_json(*r.collapse)}};
     if (r.arch)
       s["opening"]["arch_theory"] = to_json(*r.arch);
+    const CollapseVerdict v = collapse_verdict(*r.collapse);
+    s["verdict"] = {{"outcome", v.outcome}, {"why", v.why}, {"model", "collapse analysis"},
+                    {"evidence", to_json(r.collapse->mechanism)}};
   }
   if (r.opening)
   {
@@ -257,7 +274,12 @@ void print_report(MPI_Comm comm, const RunResult& r,
   if (r.collapse)
   {
     const CollapseAnalysis& a = *r.collapse;
-    if (!a.determined())
+    if (!a.determined() and a.stands)
+      fmt::print("  opening (collapse analysis): STANDS over the outlet; F >= {:.3f} (an "
+                 "equilibrium there; beyond it Newton failed without a confirmed mechanism, so F "
+                 "itself is not determined; summary.json opening.collapse.log)\n",
+                 a.F_lo);
+    else if (!a.determined())
       fmt::print("  opening (collapse analysis): {}F NOT DETERMINED: equilibrium up to F = {:.3f}, "
                  "beyond it Newton failed without a mechanism ({} such failures; the collapse "
                  "criterion did not hold; summary.json opening.collapse.log)\n",
@@ -273,11 +295,6 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "(equilibrium at {:.3f}, none at {:.3f}; {} solves)\n",
                  a.stands ? "STANDS over the outlet" : "COLLAPSES", a.factor_of_safety(), a.F_lo,
                  a.F_hi, a.search.steps);
-    if (r.arch and r.arch->B_arch > 0)
-      fmt::print("  arch theory over the outlet: B_arch = {:.1f} mm (H {:.2f}, sigma_c {:.0f} Pa "
-                 "from c {:.0f} Pa, rho {:.0f} kg/m3): the outlet is {:.2f} B_arch\n",
-                 1e3 * r.arch->B_arch, r.arch->H, r.arch->sigma_c, r.arch->cohesion,
-                 r.arch->density, r.arch->width_ratio);
   }
   if (r.wall.K_straight_wall_mean)
     fmt::print("  wall K {:.2f} .. {:.2f} (straight wall mean {:.3f})\n", r.wall.K_range_wall[0],
@@ -287,6 +304,17 @@ void print_report(MPI_Comm comm, const RunResult& r,
     if (t.calls > 0)
       fmt::print(" {} {:.3f};", t.phase, t.seconds);
   fmt::print("\n");
+  if (r.collapse)
+  {
+    const CollapseVerdict v = collapse_verdict(*r.collapse);
+    fmt::print("\n  VERDICT: {}\n  why: {}\n", v.outcome, v.why);
+    if (r.arch and r.arch->B_arch > 0)
+      fmt::print("  arch theory over the outlet: B_arch = {:.1f} mm (H {:.2f}, sigma_c {:.0f} Pa "
+                 "from c {:.0f} Pa, rho {:.0f} kg/m3): the outlet is {:.2f} B_arch\n",
+                 1e3 * r.arch->B_arch, r.arch->H, r.arch->sigma_c, r.arch->cohesion,
+                 r.arch->density, r.arch->width_ratio);
+    print_jenike(r.analytic);
+  }
   if (r.opening)
   {
     const Verdict& v = r.opening->verdict;
@@ -303,16 +331,7 @@ void print_report(MPI_Comm comm, const RunResult& r,
     if (v.outcome == Outcome::arching)
       fmt::print("  arch: span {:.3f} m, crown at {:.3f} m above the outlet\n", ev.arch_span_m,
                  ev.arch_crown_height_m);
-    const AnalyticQuote& a = r.analytic;
-    const auto* intercept = find_fit(a, "with_intercept");
-    const auto* origin = find_fit(a, "through_origin");
-    if (a.flow_factor and intercept and origin)
-      fmt::print("  Jenike (plane flow, ff {:.3f}, {} hopper): {} with the intercept fit "
-                 "(B_min {}), {} through the origin\n",
-                 *a.flow_factor, a.flow_pattern, intercept->verdict_for_this_outlet,
-                 intercept->B_min ? fmt::format("{:.3f} m", *intercept->B_min)
-                                  : std::string("none"),
-                 origin->verdict_for_this_outlet);
+    print_jenike(r.analytic);
   }
   fmt::print("  results: {} ({:.1f} s; with the pictures {:.1f} s)\n",
              std::filesystem::absolute(out).string(), r.seconds, seconds_with_pictures);

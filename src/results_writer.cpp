@@ -162,6 +162,7 @@ FieldWriter::FieldWriter(const HopperModel& model, const fs::path& file)
                                            "u_p1", model.mesh()));
     _u_p1 = std::make_shared<dolfinx::fem::Function<T>>(V1);
     _u_p1->name = "displacement";
+    _v_p1 = std::make_shared<dolfinx::fem::Function<T>>(V1);
   }
 }
 
@@ -186,6 +187,19 @@ void FieldWriter::write(const HopperModel& model, double time)
   if (model.plastic())
     for (const auto& f : {model.plastic_strain(), model.yield_flag(), model.plastic_multiplier()})
       _file->write_function(*f, time);
+}
+
+void FieldWriter::write_vector(const dolfinx::fem::Function<T>& f, double time)
+{
+  dolfinx::common::Timer timer("hopper: output");
+  if (!_v_p1)
+  {
+    _file->write_function(f, time);
+    return;
+  }
+  _v_p1->interpolate(f);
+  _v_p1->name = f.name;
+  _file->write_function(*_v_p1, time);
 }
 
 void write_text(const fs::path& file, const std::string& text)

@@ -64,10 +64,14 @@ public:
   FieldWriter(const HopperModel& model, const std::filesystem::path& file);
   ~FieldWriter();
   void write(const HopperModel& model, double time);
+  /// One more displacement-space field (the collapse mechanism), sampled at
+  /// P1 like the displacement.
+  void write_vector(const dolfinx::fem::Function<T>& f, double time);
 
 private:
   std::unique_ptr<dolfinx::io::XDMFFile> _file;
   std::shared_ptr<dolfinx::fem::Function<T>> _u_p1; // P2 output is sampled at P1
+  std::shared_ptr<dolfinx::fem::Function<T>> _v_p1; // ... and so is write_vector's
 };
 
 /// Write `text` to `file` (this rank). Throws std::runtime_error naming the

@@ -57,7 +57,8 @@ HopperMesh mesh_hopper(MPI_Comm comm, const Case& c, const fs::path& dir, MeshSu
 /// The final state cell by cell (rank 0): final_state.csv, for the picture
 /// of the fallen region. Density and cohesion are as filled (they do not
 /// change at opening); fallen cells keep their last values.
-void write_final_state(const HopperModel& model, const CellGraph& graph, const fs::path& file)
+void write_final_state(const HopperModel& model, const CellGraph& graph, const fs::path& file,
+                       const CollapseAnalysis* collapse = nullptr)
 {
   const std::vector<char> active = graph.gather_active(model);
   auto gathered = [&](const dolfinx::fem::Function<T>& f)
@@ -77,6 +78,11 @@ void write_final_state(const HopperModel& model, const CellGraph& graph, const f
     fields.push_back(gathered(*model.plastic_strain()));
     fields.push_back(gathered(*model.yield_flag()));
     header += ",plastic_strain,yielding";
+  }
+  if (collapse and collapse->mechanism.found) // scripts/plot_mechanism.py
+  {
+    fields.push_back(graph.gather(collapse->mechanism.cell_magnitude));
+    header += ",mechanism";
   }
   if (dolfinx::MPI::rank(model.mesh()->comm()) != 0)
     return;
@@ -180,11 +186,14 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
   if (c.opening.enabled and c.opening.collapse())
   {
     run.arch = arch_over_outlet(model, c); // as filled: before the gate goes
-    run.collapse = collapse_outlet(model, solver, newton, CollapseSettings{});
+    run.collapse = collapse_outlet(model, solver, newton, c.geometry);
     model.update_stress();
     FieldWriter opening_fields(model, results.path() / "opening.xdmf");
     opening_fields.write(model, 0);
-    write_final_state(model, CellGraph(model), results.path() / "final_state.csv");
+    if (run.collapse->mechanism_field)
+      opening_fields.write_vector(*run.collapse->mechanism_field, 0);
+    write_final_state(model, CellGraph(model), results.path() / "final_state.csv",
+                      &*run.collapse);
   }
   // 4. Opening: the gate goes, failed cells fall, the verdict.
   else if (c.opening.enabled)

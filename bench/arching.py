@@ -1,0 +1,277 @@
+#!/usr/bin/env python3
+"""Arching by collapse analysis against arch theory (issue 13): the critical
+outlet width of a uniform-cohesion powder, F(B) = 1, against Jenike's
+self-weight arch B_arch = H(alpha) sigma_c / (rho g).
+
+    python3 bench/arching.py [--hopper build/hopper] [--jobs 2] [--quick]
+
+The powder is case 1's flour with a uniform cohesion c (c1 = 0) and
+associated flow (psi = phi; see docs/model.md section 15 for why), filled in
+3 layers in plane strain, P2, and opened by the collapse analysis
+(cases/case1_collapse.toml). `hopper critical-outlet` finds F(B) = 1 by
+regula falsi on the factor of safety; every trial re-meshes with the outlet
+width B (the converging section keeps its height, so the half angle
+changes with B). B_arch is evaluated by the hopper at the trial nearest to
+the critical width (summary.json opening.arch_theory: rho the filled
+density over the outlet, H(alpha) of that trial's half angle).
+
+Series:
+  shallow  a bin with a 0.05 m straight section (Jenike's assumption that the
+           arch carries little more than itself holds): c = 100, 250, 500 Pa
+           on three meshes graded at the gate (bulk / gate 40/10, 20/5,
+           10/2.5 mm);
+  E x 10   the same on the middle mesh with the modulus laws x 10 (a limit
+           load does not depend on E);
+  full     case 1's 1.41 m straight section, c = 100, 250, 500 on the two
+           coarser meshes (the finest costs ~5 min per trial in P2);
+  overburden  c = 250 on the middle mesh with straight sections of 0.05,
+           0.2, 0.5 and 1.41 m: how the ratio moves with the weight above.
+--quick runs the coarsest mesh only (shallow and full), for a check.
+Writes bench/results/arching.md, arching.csv and arching.png.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RUNS = ROOT / "bench" / "runs" / "arching"
+RESULTS = ROOT / "bench" / "results"
+
+MESHES = {"M1": (0.040, 0.010), "M2": (0.020, 0.005), "M3": (0.010, 0.0025)}
+COHESIONS = (100.0, 250.0, 500.0)
+SHALLOW, FULL = 0.05, 1.41
+REUSE = False
+
+
+def material(c, E_factor):
+    """Case 1's flour with uniform cohesion c, psi = phi, modulus x E_factor."""
+    text = (ROOT / "cases" / "materials" / "flour.toml").read_text()
+    m = float(re.search(r"^m = ([0-9.]+)", text, re.M).group(1))
+    text = re.sub(r"^c0 = .*$", f"c0 = {c}", text, flags=re.M)
+    text = re.sub(r"^c1 = .*$", "c1 = 0.0", text, flags=re.M)
+    # psi = phi, rounded down (the reader refuses psi > atan m)
+    psi = math.floor(math.degrees(math.atan(m)) * 1e4) / 1e4
+    text = text.replace("[strength]", f"[strength]\ndilatancy_angle = {psi}", 1)
+    if E_factor != 1:
+        sec = re.search(r"\[modulus\][^\[]*", text).group(0)
+        new = re.sub(r"^a = ([0-9.e+-]+)", lambda g: f"a = {float(g.group(1)) * E_factor}",
+                     sec, flags=re.M)
+        new = re.sub(r"^E0 = ([0-9.e+-]+)", lambda g: f"E0 = {float(g.group(1)) * E_factor}",
+                     new, flags=re.M)
+        text = text.replace(sec, new)
+    return text
+
+
+def arch_estimate(c, rho=600.0, H=1.2, m=0.6, g=9.81):
+    phi = math.atan(m)
+    return H * 2 * c * math.cos(phi) / (1 - math.sin(phi)) / (rho * g)
+
+
+def tag_of(series, c, mesh, straight, E_factor=1.0):
+    return f"{series.replace(' ', '')}_c{int(c)}_{mesh}_h{straight:g}_E{E_factor:g}"
+
+
+def job(hopper, series, c, mesh, straight, E_factor=1.0):
+    tag = tag_of(series, c, mesh, straight, E_factor)
+    d = RUNS / tag
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "material.toml").write_text(material(c, E_factor))
+    bulk, gate = MESHES[mesh]
+    (d / "case.toml").write_text(
+        f'base = "{ROOT / "cases" / "case1_collapse.toml"}"\n'
+        'material = "material.toml"\n'
+        f'title = "uniform cohesion {c:g} Pa, straight section {straight:g} m"\n'
+        f"[geometry]\nheight_straight = {straight}\n"
+        f"[mesh]\nsize_bulk = {bulk}\nsize_outlet = {gate}\nsize_transition = {gate}\n"
+        "[model]\ndegree = 2\n[filling]\nlayers = 3\n[output]\nplots = false\n")
+    B = arch_estimate(c)
+    lo, hi = 0.35 * B, min(1.8 * B, 0.5)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    done = d / "critical_outlet" / "critical_outlet.json"
+    if REUSE and done.exists() and json.loads(done.read_text()).get("bracketed"):
+        attempts = 0  # --reuse: a bracketed search of an earlier run stands
+    else:
+        attempts = 3
+    result = json.loads(done.read_text()) if attempts == 0 else None
+    for attempt in range(attempts):
+        out = d / "critical_outlet"
+        p = subprocess.run([hopper, "critical-outlet", str(d / "case.toml"), "--out", str(out),
+                            "--min", f"{lo:.4f}", "--max", f"{hi:.4f}",
+                            "--tol", f"{0.03 * B:.4f}"],
+                           capture_output=True, text=True, env=env)
+        result = json.loads((out / "critical_outlet.json").read_text()) \
+            if (out / "critical_outlet.json").exists() else None
+        if result is None:
+            return {"tag": tag, "error": (p.stderr or p.stdout).strip()[-300:]}
+        reason = result.get("reason", "")
+        if result.get("bracketed") or not ("--min" in reason or "--max" in reason):
+            break
+        if "already at --min" in reason:
+            lo *= 0.5
+        elif "still at --max" in reason:
+            hi = min(1.6 * hi, 0.52)
+        else:
+            break
+    row = {"tag": tag, "series": series, "c": c, "mesh": mesh, "straight": straight,
+           "E_factor": E_factor, "cells": None, "bracketed": result.get("bracketed", False),
+           "reason": result.get("reason", ""), "trials": len(result["trials"]),
+           "seconds": sum(t["seconds"] for t in result["trials"]),
+           "F_of_B": [(t["outlet_width"], t["factor_of_safety"]) for t in result["trials"]]}
+    if row["bracketed"]:
+        Bc = result["critical_width"]
+        near = min(result["trials"], key=lambda t: abs(t["outlet_width"] - Bc))
+        arch = near["arch_theory"]
+        s = json.loads((Path(near["results"]) / "summary.json").read_text())
+        row.update({"B_crit": Bc, "B_arch": arch["B_arch"], "ratio": Bc / arch["B_arch"],
+                    "rho_outlet": arch["density"], "H": arch["H"],
+                    "half_angle": arch["half_angle_deg"], "cells": s["mesh"]["cells"]})
+    return row
+
+
+def plan(quick):
+    jobs = []
+    meshes = ["M1"] if quick else ["M1", "M2", "M3"]
+    for c in COHESIONS:
+        for m in meshes:
+            jobs.append(("shallow", c, m, SHALLOW, 1.0))
+        if not quick:
+            jobs.append(("E x 10", c, "M2", SHALLOW, 10.0))
+        for m in (["M1"] if quick else ["M1", "M2"]):
+            jobs.append(("full", c, m, FULL, 1.0))
+    if not quick:
+        for h in (0.2, 0.5):
+            jobs.append(("overburden", 250.0, "M2", h, 1.0))
+    return jobs
+
+
+def f(v, spec):
+    return "-" if v is None else format(v, spec)
+
+
+def write_results(rows):
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    keys = ["series", "c", "mesh", "cells", "straight", "E_factor", "B_crit", "B_arch",
+            "ratio", "rho_outlet", "H", "half_angle", "trials", "seconds", "reason"]
+    with open(RESULTS / "arching.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+    lines = ["# Critical outlet width by collapse analysis against arch theory",
+             "",
+             "`python3 bench/arching.py` (docs/model.md section 15). Uniform cohesion c "
+             "(c1 = 0), phi = 31 deg, psi = phi, P2, plane strain, 3 layers; B_crit from "
+             "F(B) = 1 (`hopper critical-outlet`), B_arch = H(alpha) sigma_c / (rho g) at the "
+             "trial nearest B_crit. Meshes bulk/gate: M1 40/10, M2 20/5, M3 10/2.5 mm. "
+             "Two runs at a time on 2 cores (seconds are wall time of the trials).",
+             "",
+             "| series | c (Pa) | mesh | cells | straight (m) | E | B_crit (mm) | B_arch (mm) "
+             "| B_crit / B_arch | rho outlet | half angle | trials | s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['tag']} | error: {r['error']} |")
+            continue
+        Bc = f(r.get("B_crit") and 1e3 * r["B_crit"], ".1f")
+        Ba = f(r.get("B_arch") and 1e3 * r["B_arch"], ".1f")
+        lines.append(
+            f"| {r['series']} | {r['c']:g} | {r['mesh']} | {f(r['cells'], 'd')} | "
+            f"{r['straight']:g} | x{r['E_factor']:g} | {Bc} | {Ba} | {f(r.get('ratio'), '.3f')} | "
+            f"{f(r.get('rho_outlet'), '.0f')} | {f(r.get('half_angle'), '.1f')} | "
+            f"{r['trials']} | {r['seconds']:.0f} |"
+            + ("" if r["bracketed"] else f" not bracketed: {r['reason']}"))
+    # Mesh convergence: the two finest meshes of each shallow series.
+    lines += ["", "Mesh convergence (shallow bin): B_crit on the two finest meshes", ""]
+    for c in COHESIONS:
+        by_mesh = {r["mesh"]: r.get("B_crit") for r in rows
+                   if r.get("series") == "shallow" and r["c"] == c}
+        if by_mesh.get("M2") and by_mesh.get("M3"):
+            lines.append(f"- c = {c:g} Pa: M2 {1e3 * by_mesh['M2']:.1f} mm, "
+                         f"M3 {1e3 * by_mesh['M3']:.1f} mm, difference "
+                         f"{100 * abs(by_mesh['M3'] / by_mesh['M2'] - 1):.1f} %")
+    (RESULTS / "arching.md").write_text("\n".join(lines) + "\n")
+    plot(rows)
+
+
+def plot(rows):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    ax = axes[0]
+    for r in rows:
+        if r.get("series") not in ("shallow", "full") or "F_of_B" not in r:
+            continue
+        pts = sorted((B, F) for B, F in r["F_of_B"] if F is not None)
+        if not pts:
+            continue
+        style = "-o" if r["series"] == "shallow" else "--s"
+        ax.plot([1e3 * B for B, _ in pts], [F for _, F in pts], style, ms=3,
+                label=f"{r['series']}, c {r['c']:g}, {r['mesh']}")
+    ax.axhline(1, color="k", lw=0.8)
+    ax.set_xlabel("outlet width B (mm)")
+    ax.set_ylabel("factor of safety F")
+    ax.set_title("F(B) of the collapse analysis")
+    ax.legend(fontsize=6, ncol=2)
+    ax = axes[1]
+    for series, mk in (("shallow", "o"), ("full", "s"), ("E x 10", "^"), ("overburden", "D")):
+        pts = [(1e3 * r["B_arch"], 1e3 * r["B_crit"]) for r in rows
+               if r.get("series") == series and r.get("B_crit")]
+        if pts:
+            ax.plot(*zip(*pts), mk, label=series)
+    lim = max([1e3 * r["B_arch"] for r in rows if r.get("B_arch")] + [100]) * 1.1
+    ax.plot([0, lim], [0, lim], "k-", lw=0.8, label="B_crit = B_arch")
+    ax.plot([0, lim], [0, 0.5 * lim], "k:", lw=0.8, label="ratio 0.5 and 2")
+    ax.plot([0, 0.5 * lim], [0, lim], "k:", lw=0.8)
+    ax.set_xlabel("arch theory B_arch (mm)")
+    ax.set_ylabel("collapse analysis B_crit (mm)")
+    ax.set_title("critical outlet width")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(RESULTS / "arching.png", dpi=130)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--hopper", default=str(ROOT / "build" / "hopper"))
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep the bracketed searches of an earlier run (bench/runs/arching)")
+    ap.add_argument("--only", default="", help="run only the jobs whose tag contains this")
+    a = ap.parse_args()
+    global REUSE
+    REUSE = a.reuse
+    jobs = plan(a.quick)
+    if a.only:
+        jobs = [j for j in jobs if a.only in tag_of(*j)]
+    print(f"arching: {len(jobs)} critical-outlet searches, {a.jobs} at a time", flush=True)
+
+    def run(spec):
+        r = job(a.hopper, *spec)
+        print(f"  {r['tag']}: " + (f"B_crit {1e3 * r['B_crit']:.1f} mm, B_arch "
+                                   f"{1e3 * r['B_arch']:.1f} mm, ratio {r['ratio']:.3f} "
+                                   f"({r['trials']} trials, {r['seconds']:.0f} s)"
+                                   if r.get("B_crit") else r.get("reason") or r.get("error")),
+              flush=True)
+        return r
+
+    with ThreadPoolExecutor(max_workers=a.jobs) as pool:
+        rows = list(pool.map(run, jobs))
+    write_results(rows)
+    print(f"wrote {RESULTS / 'arching.md'}")
+    return 0 if all(r.get("bracketed") for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -106,6 +106,7 @@ add_library(hopper_core STATIC
   src/collapse.cpp
   src/arch_reference.cpp
   src/mechanism.cpp
+  src/flow_consolidation.cpp
   ${FORMS_DIR}/equilibrium.c
   ${FORMS_DIR}/plastic_equilibrium.c
   ${FORMS_DIR}/plasticity.c

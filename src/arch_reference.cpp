@@ -1,5 +1,6 @@
 #include "arch_reference.h"
 
+#include "analytic/critical_outlet.h"
 #include "analytic/radial_stress_field.h"
 
 #include <dolfinx/mesh/utils.h>
@@ -53,6 +54,36 @@ ArchReference arch_over_outlet(const HopperModel& model, const Case& c)
   a.H = analytic::arching_function_H(analytic::ChannelShape::plane, a.half_angle_deg);
   a.B_arch = a.H * a.sigma_c / (a.density * c.model.gravity);
   a.width_ratio = B / a.B_arch;
+
+  // Jenike with the model's own flow function.
+  const double k = 2 * std::cos(phi) / (1 - std::sin(phi));
+  const double phi_w = c.walls.condition == WallCondition::coulomb ? c.walls.friction_angle : 0;
+  try
+  {
+    ArchReference::OwnLaw& j = a.jenike_own_law;
+    j.flow_factor = analytic::flow_factor(analytic::ChannelShape::plane, c.material.delta, phi_w,
+                                          a.half_angle_deg);
+    analytic::LineFit law;
+    law.slope = k * c.material.c1;
+    law.intercept = k * c.material.c0;
+    const analytic::DensityLaw rho{c.material.density_a, c.material.density_b, c.material.rho0,
+                                   c.material.s_min};
+    const analytic::CriticalPoint cp
+        = analytic::critical_point(law, j.flow_factor, a.H, rho, c.model.gravity);
+    j.regime = cp.regime;
+    j.exists = cp.exists;
+    if (cp.exists)
+    {
+      j.s1_crit = cp.s1_crit;
+      j.sigma_c_crit = cp.sigma_c_crit;
+      j.B_min = cp.sigma_c_crit * a.H / (a.density * c.model.gravity);
+      j.B_min_density_law = cp.b_min;
+    }
+  }
+  catch (const std::exception& e) // no radial field for this geometry
+  {
+    a.jenike_own_law.regime = e.what();
+  }
   return a;
 }
 
@@ -70,7 +101,19 @@ nlohmann::json to_json(const ArchReference& a)
           {"density", a.density},
           {"friction_angle_deg", a.friction_angle_deg},
           {"region_height", a.region_height},
-          {"region_area", a.area}};
+          {"region_area", a.area},
+          {"jenike_with_the_model_strength_law",
+           {{"method", "Jenike's critical point with sigma_c = 2 cos(phi) / (1 - sin(phi)) "
+                       "(c0 + c1 s1), the model's law, and ff of this geometry"},
+            {"regime", a.jenike_own_law.regime},
+            {"flow_factor", a.jenike_own_law.flow_factor},
+            {"s1_crit", a.jenike_own_law.s1_crit},
+            {"sigma_c_crit", a.jenike_own_law.sigma_c_crit},
+            {"B_min", a.jenike_own_law.exists ? nlohmann::json(a.jenike_own_law.B_min)
+                                              : nlohmann::json()},
+            {"B_min_density_law", a.jenike_own_law.exists
+                                      ? nlohmann::json(a.jenike_own_law.B_min_density_law)
+                                      : nlohmann::json()}}}};
 }
 
 } // namespace hopper

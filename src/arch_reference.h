@@ -38,6 +38,23 @@ struct ArchReference
   double B_arch = 0;             // m, H sigma_c / (rho g)
   /// The outlet width over the arch theory's: < 1 an arch is expected.
   double width_ratio = 0;
+
+  /// Jenike's B_min with the MODEL's strength law instead of the shear
+  /// tester's flow function: sigma_c = k (c0 + c1 s1), k = 2 cos(phi) /
+  /// (1 - sin(phi)), crossed with s1 / ff (ff of this geometry), the density
+  /// the filled one over the outlet (and the density law's at s1_crit). It
+  /// separates what the FE does differently from what its strength law
+  /// does: the shear tester's flow function and this one differ most at
+  /// low s1, where arches form.
+  struct OwnLaw
+  {
+    bool exists = false;
+    std::string regime;       // analytic::CriticalPoint::regime
+    double flow_factor = 0;
+    double s1_crit = 0, sigma_c_crit = 0;
+    double B_min = 0;              // with the filled density over the outlet
+    double B_min_density_law = 0;  // with rho(s1_crit) of the density law
+  } jenike_own_law;
 };
 
 /// Collective. The model's active powder cells in the region over the

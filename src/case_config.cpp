@@ -179,6 +179,7 @@ Case read_case(const std::filesystem::path& file)
   TableReader op = top.table("opening");
   c.opening.enabled = op.boolean("enabled", true);
   c.opening.model = op.choice("model", "brittle", {"brittle", "collapse"});
+  c.opening.consolidation = op.choice("consolidation", "filling", {"filling", "flow"});
   c.opening.unloading_factor = op.number("unloading_factor", 1.0, Range{1.0, 1e3, false, false});
   c.opening.clip_tension = op.boolean("clip_tension", false);
   // Decided below, with the formulation: "principal" is the default (and
@@ -236,6 +237,10 @@ Case read_case(const std::filesystem::path& file)
     op.fail("model", "= \"collapse\" needs [model] material = \"mohr_coulomb\" (and "
                      "formulation = \"plane_strain\"): the factor of safety is that of a "
                      "plastic equilibrium");
+  if (c.opening.flow_consolidation() and !(c.opening.enabled and c.opening.collapse()))
+    op.fail("consolidation", "= \"flow\" is the strength of the collapse analysis (model = "
+                             "\"collapse\", enabled = true); the brittle cascade uses the "
+                             "filling's history");
   if (failure_check == "in_plane" and c.model.plane_strain())
     op.fail("failure_check", "= \"in_plane\": in plane strain sigma_zz is one of the three "
                              "principal stresses the failure check sees; use \"principal\"");

@@ -120,6 +120,13 @@ struct OpeningSettings
   /// strength-reduction factor of safety with the gate open (plasticity).
   std::string model = "brittle";
   bool collapse() const { return model == "collapse"; }
+  /// The consolidation the strength follows at opening (collapse only):
+  /// "filling", each cell's history of the filling with the gate closed
+  /// (the source's); "flow", the powder has been flowing: s1 in the
+  /// converging section from Jenike's radial stress field (Jenike's B_min
+  /// assumes it; docs/model.md section 15).
+  std::string consolidation = "filling";
+  bool flow_consolidation() const { return consolidation == "flow"; }
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

@@ -28,6 +28,7 @@ public:
   {
     auto u = _model.displacement()->x()->array();
     _u_n.assign(u.begin(), u.end());
+    _u_filled = _u_n;
   }
 
   void set_strength_factor(double F) { _model.set_plastic_parameters(false, F); }
@@ -83,7 +84,19 @@ public:
     _model.refresh_state(); // the points' current state is the committed one again
   }
 
+  /// The collapse criterion's secant reference: the displacement since the
+  /// gate went (u_n - u_filled). The filling's own settlement (largest at
+  /// the top of a tall bin) says nothing about a mechanism over the outlet
+  /// and would hide a local one.
   double max_displacement() const override
+  {
+    double m = 0;
+    for (std::size_t i = 0; i < _u_n.size(); ++i)
+      m = std::max(m, std::abs(_u_n[i] - _u_filled[i]));
+    return max_over_ranks(_model.mesh()->comm(), m);
+  }
+  /// max |u_n|, filling included (the gate release's reference).
+  double max_total_displacement() const
   {
     double m = 0;
     for (double v : _u_n)
@@ -93,7 +106,7 @@ public:
 
 private:
   HopperModel& _model;
-  std::vector<double> _u_n;
+  std::vector<double> _u_n, _u_filled;
 };
 } // namespace
 
@@ -135,7 +148,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   const plasticity::CollapseCriterion& crit = settings.criterion;
   auto mechanism = [&](const plasticity::StepReport& r, double released, double step_size)
   {
-    const double runaway = (r.max_increment / std::max(body.max_displacement(), 1e-300))
+    const double runaway = (r.max_increment / std::max(body.max_total_displacement(), 1e-300))
                            / (step_size / std::max(released + step_size, 1e-300));
     return !r.non_finite and (!r.linear_solver_failed or r.ill_conditioned)
            and r.plastic_fraction >= crit.min_plastic_fraction and runaway >= crit.runaway_factor;

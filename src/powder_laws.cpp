@@ -149,6 +149,16 @@ void PowderLaws::update_cohesion()
   _model.material()._cohesion->interpolate(_laws[7], _model.powder_cells());
 }
 
+void PowderLaws::set_consolidation(const std::vector<std::int32_t>& cells,
+                                   const std::vector<double>& s1)
+{
+  auto h = _model.material()._s1_hist->x()->mutable_array();
+  auto dofmap = _model.cell_space()->dofmap();
+  for (std::size_t i = 0; i < cells.size(); ++i)
+    h[dofmap->cell_dofs(cells[i])[0]] = s1[i];
+  _model.material()._cohesion->interpolate(_laws[5], _model.powder_cells());
+}
+
 void PowderLaws::update_K()
 {
   _model.material()._K->interpolate(_laws[6], _model.powder_cells());

@@ -43,6 +43,10 @@ public:
   void update_cohesion();
   /// K = s_h/s_v of the current stress, on the active cells.
   void update_K();
+  /// Replace the history of `cells` (local indices) by `s1` (the flow
+  /// consolidation of docs/model.md section 15) and recompute the cohesion
+  /// of the powder cells from it (the cohesion law of the forms).
+  void set_consolidation(const std::vector<std::int32_t>& cells, const std::vector<double>& s1);
 
 private:
   HopperModel& _model;

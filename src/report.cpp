@@ -196,6 +196,9 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
     s["opening"] = {{"model", "collapse"}, {"collapse", to_json(*r.collapse)}};
     if (r.arch)
       s["opening"]["arch_theory"] = to_json(*r.arch);
+    s["opening"]["consolidation"] = r.flow ? "flow" : "filling";
+    if (r.flow)
+      s["opening"]["flow_consolidation"] = to_json(*r.flow);
     const CollapseVerdict v = collapse_verdict(*r.collapse);
     s["verdict"] = {{"outcome", v.outcome}, {"why", v.why}, {"model", "collapse analysis"},
                     {"evidence", to_json(r.collapse->mechanism)}};
@@ -271,6 +274,12 @@ void print_report(MPI_Comm comm, const RunResult& r,
                "last layer); largest yield excess {:.1e} (relative)\n",
                100 * last.yielded_fraction, 100 * last.yielding_fraction, last.max_yield_excess);
   }
+  if (r.flow)
+    fmt::print("  flow consolidation (Jenike's radial field, converging section): s1 {:.0f} .. "
+               "{:.0f} Pa, cohesion {:.0f} .. {:.0f} Pa; over the outlet s1 {:.0f} Pa (the "
+               "filling's: {:.0f} Pa)\n",
+               r.flow->s1_min, r.flow->s1_max, r.flow->cohesion_min, r.flow->cohesion_max,
+               r.flow->s1_outlet_flow, r.flow->s1_outlet_filling);
   if (r.collapse)
   {
     const CollapseAnalysis& a = *r.collapse;
@@ -313,6 +322,12 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "from c {:.0f} Pa, rho {:.0f} kg/m3): the outlet is {:.2f} B_arch\n",
                  1e3 * r.arch->B_arch, r.arch->H, r.arch->sigma_c, r.arch->cohesion,
                  r.arch->density, r.arch->width_ratio);
+    if (r.arch and r.arch->jenike_own_law.exists)
+      fmt::print("  Jenike with the model's strength law (sigma_c = k (c0 + c1 s1), ff {:.3f}): "
+                 "B_min = {:.1f} mm (filled density; {:.1f} mm with the density law at s1_crit "
+                 "{:.0f} Pa)\n",
+                 r.arch->jenike_own_law.flow_factor, 1e3 * r.arch->jenike_own_law.B_min,
+                 1e3 * r.arch->jenike_own_law.B_min_density_law, r.arch->jenike_own_law.s1_crit);
     print_jenike(r.analytic);
   }
   if (r.opening)

@@ -4,6 +4,7 @@
 #include "errors.h"
 #include "hopper_mesh.h"
 #include "hopper_model.h"
+#include "powder_laws.h"
 #include "report.h"
 #include "results_writer.h"
 
@@ -142,6 +143,8 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
     dolfinx::common::Timer setup("hopper: setup");
     model_owner = std::make_unique<HopperModel>(hm, c);
     solver_owner = std::make_unique<LinearSolver>(comm, "hopper_", c.solver.petsc_options);
+    if (c.opening.enabled and c.opening.flow_consolidation())
+      flow_field(c); // refused now, not after the filling
   }
   catch (const InputError&)
   {
@@ -185,7 +188,12 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
   // 4. Opening as a collapse analysis: the gate goes; F by strength reduction.
   if (c.opening.enabled and c.opening.collapse())
   {
-    run.arch = arch_over_outlet(model, c); // as filled: before the gate goes
+    if (c.opening.flow_consolidation())
+    {
+      PowderLaws laws(model, c.material, c.filling);
+      run.flow = apply_flow_consolidation(model, laws, c);
+    }
+    run.arch = arch_over_outlet(model, c); // as filled (and consolidated): before the gate goes
     run.collapse = collapse_outlet(model, solver, newton, c.geometry);
     model.update_stress();
     FieldWriter opening_fields(model, results.path() / "opening.xdmf");

@@ -7,6 +7,7 @@
 #include "arch_reference.h"
 #include "case_config.h"
 #include "filling.h"
+#include "flow_consolidation.h"
 #include "collapse.h"
 #include "opening.h"
 #include "wall_profile.h"
@@ -64,6 +65,7 @@ struct RunResult
   std::optional<OpeningResult> opening;  // the brittle cascade (none if disabled)
   std::optional<CollapseAnalysis> collapse; // [opening] model = "collapse"
   std::optional<ArchReference> arch;        // ... and arch theory beside it
+  std::optional<FlowConsolidation> flow;    // [opening] consolidation = "flow"
   std::vector<Timing> timings;
   double peak_memory_max_rank_mb = 0, peak_memory_all_ranks_mb = 0;
   double seconds = 0;                    // the computation, without the pictures

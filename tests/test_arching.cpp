@@ -1,0 +1,128 @@
+// Arching by collapse analysis against arch theory (bench/arching.py is the
+// full benchmark; these are its quick cases): a uniform-cohesion powder in
+// a shallow bin, where Jenike's assumption that the arch carries little
+// more than its own weight holds.
+#include "arch_reference.h"
+#include "collapse.h"
+#include "critical_outlet.h"
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace hopper;
+
+namespace
+{
+/// Case 1 (coarse mesh), P2, plane strain, Mohr-Coulomb with psi = phi, a
+/// uniform cohesion c (c1 = 0), a 0.05 m straight section, 3 layers.
+Case shallow_bin(double c, double E_factor = 1.0)
+{
+  Case cs = test::coarse_case1();
+  cs.model.formulation = "plane_strain";
+  cs.model.material = "mohr_coulomb";
+  cs.model.degree = 2;
+  cs.walls.theta = 0;
+  cs.filling.layers = 3;
+  cs.geometry.height_straight = 0.05;
+  cs.material.c0 = c;
+  cs.material.c1 = 0;
+  cs.material.dilatancy_angle = std::floor(cs.material.friction_angle_deg() * 1e4) / 1e4;
+  cs.material.modulus_a *= E_factor;
+  cs.material.E0 *= E_factor;
+  cs.solver.newton_rtol = 1e-9;
+  cs.opening.enabled = true;
+  cs.opening.model = "collapse";
+  return cs;
+}
+
+struct Opened
+{
+  CollapseAnalysis collapse;
+  ArchReference arch;
+};
+
+Opened open_at(Case cs, double B)
+{
+  cs.geometry.outlet_width = B;
+  HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, cs, "arching");
+  LinearSolver solver(MPI_COMM_WORLD, "ar_", test::direct_solver_options());
+  HopperModel model(hm, cs);
+  test::fill(model, solver, cs);
+  Opened o;
+  o.arch = arch_over_outlet(model, cs);
+  o.collapse = collapse_outlet(model, solver, test::newton(cs), cs.geometry);
+  return o;
+}
+} // namespace
+
+TEST(Arching, ArchTheoryOverTheOutletUsesTheFilledCohesionAndDensity)
+{
+  // Uniform cohesion: the region's mean c is c; sigma_c and B_arch follow
+  // the closed form with the region's density and H(alpha) of the geometry.
+  const Case cs = shallow_bin(250.0);
+  const Opened o = open_at(cs, 0.12);
+  const ArchReference& a = o.arch;
+  EXPECT_NEAR(a.cohesion, 250.0, 1e-9);
+  const double phi = std::atan(cs.material.m);
+  EXPECT_NEAR(a.sigma_c, 2 * 250.0 * std::cos(phi) / (1 - std::sin(phi)), 1e-9);
+  EXPECT_GE(a.density, cs.material.rho0);
+  EXPECT_NEAR(a.H, 1 + a.half_angle_deg / 180, 1e-12);
+  EXPECT_NEAR(a.B_arch, a.H * a.sigma_c / (a.density * cs.model.gravity), 1e-12);
+  EXPECT_NEAR(a.width_ratio, 0.12 / a.B_arch, 1e-12);
+  // The region is the quarter-disc-like box |x| <= B/2, y <= B/2 (half model).
+  EXPECT_GT(a.area, 0.3 * 0.06 * 0.06);
+  EXPECT_LE(a.area, 0.06 * 0.06 * 1.0001);
+}
+
+TEST(Arching, ShallowBinCriticalWidthAgreesWithJenikesSelfWeightArch)
+{
+  // bench/arching.py, shallow series, c = 250 Pa, mesh M1: F(B) = 1 by
+  // regula falsi against B_arch = H sigma_c / (rho g) at the critical
+  // width. Issue 13 asks for a ratio within [0.5, 2]; measured 0.78 on all
+  // three meshes (151 / 149 mm for 193 mm).
+  const Case cs = shallow_bin(250.0);
+  const auto dir = test::scratch_dir(MPI_COMM_WORLD, "arching_critical");
+  const nlohmann::json r = critical_outlet(MPI_COMM_WORLD, cs, {0.06, 0.32, 0.006}, dir);
+  ASSERT_TRUE(r["bracketed"].get<bool>()) << r.dump(1);
+  const double B = r["critical_width"].get<double>();
+  const nlohmann::json* nearest = nullptr;
+  for (const auto& t : r["trials"])
+    if (!nearest or std::abs(t["outlet_width"].get<double>() - B)
+                        < std::abs((*nearest)["outlet_width"].get<double>() - B))
+      nearest = &t;
+  const double B_arch = (*nearest)["arch_theory"]["B_arch"].get<double>();
+  EXPECT_GT(B / B_arch, 0.5);
+  EXPECT_LT(B / B_arch, 2.0);
+  EXPECT_LT(r["trials"].size(), 10u);
+}
+
+TEST(Arching, FactorOfSafetyDoesNotDependOnTheModulus)
+{
+  // A limit load does not depend on E: the modulus laws x 10 change F by
+  // less than the search's bracket plus a little of the path (associated
+  // flow: the limit is unique).
+  const Opened soft = open_at(shallow_bin(250.0), 0.12);
+  const Opened stiff = open_at(shallow_bin(250.0, 10.0), 0.12);
+  ASSERT_TRUE(soft.collapse.determined());
+  ASSERT_TRUE(stiff.collapse.determined());
+  EXPECT_NEAR(stiff.collapse.factor_of_safety() / soft.collapse.factor_of_safety(), 1.0, 0.02);
+  EXPECT_TRUE(soft.collapse.stands); // 0.12 m < B_crit 0.15 m
+}
+
+TEST(Arching, WideOutletCollapsesInALocalMechanismOverTheOutlet)
+{
+  // 0.25 m is past the critical width (0.15 m): F < 1, and the mechanism
+  // is a dome over the outlet, not the whole content.
+  const Opened o = open_at(shallow_bin(250.0), 0.25);
+  ASSERT_TRUE(o.collapse.verdict_determined());
+  EXPECT_FALSE(o.collapse.stands);
+  const Mechanism& m = o.collapse.mechanism;
+  ASSERT_TRUE(m.found);
+  EXPECT_GT(m.height, 0.02);
+  EXPECT_GT(m.width_at_outlet, 0.1);
+  const CollapseVerdict v = collapse_verdict(o.collapse);
+  EXPECT_NE(v.outcome, "arching");
+  EXPECT_NE(v.outcome, "undetermined");
+}

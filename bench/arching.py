@@ -51,11 +51,19 @@ REUSE = False
 
 
 def material(c, E_factor):
-    """Case 1's flour with uniform cohesion c, psi = phi, modulus x E_factor."""
+    """Case 1's flour with uniform cohesion c (None: the shear tester's
+    intercept fit c = c0 + c1 s1 of cases/materials/flour_intercept.toml),
+    psi = phi, modulus x E_factor."""
     text = (ROOT / "cases" / "materials" / "flour.toml").read_text()
     m = float(re.search(r"^m = ([0-9.]+)", text, re.M).group(1))
-    text = re.sub(r"^c0 = .*$", f"c0 = {c}", text, flags=re.M)
-    text = re.sub(r"^c1 = .*$", "c1 = 0.0", text, flags=re.M)
+    if c is None:
+        fit = (ROOT / "cases" / "materials" / "flour_intercept.toml").read_text()
+        c0 = re.search(r"^c0 = ([0-9.e+-]+)", fit, re.M).group(1)
+        c1 = re.search(r"^c1 = ([0-9.e+-]+)", fit, re.M).group(1)
+    else:
+        c0, c1 = c, 0.0
+    text = re.sub(r"^c0 = .*$", f"c0 = {c0}", text, flags=re.M)
+    text = re.sub(r"^c1 = .*$", f"c1 = {c1}", text, flags=re.M)
     # psi = phi, rounded down (the reader refuses psi > atan m)
     psi = math.floor(math.degrees(math.atan(m)) * 1e4) / 1e4
     text = text.replace("[strength]", f"[strength]\ndilatancy_angle = {psi}", 1)
@@ -74,12 +82,18 @@ def arch_estimate(c, rho=600.0, H=1.2, m=0.6, g=9.81):
     return H * 2 * c * math.cos(phi) / (1 - math.sin(phi)) / (rho * g)
 
 
-def tag_of(series, c, mesh, straight, E_factor=1.0):
-    return f"{series.replace(' ', '')}_c{int(c)}_{mesh}_h{straight:g}_E{E_factor:g}"
+def tag_of(series, c, mesh, straight, E_factor=1.0, consolidation="filling", walls=None):
+    what = "case1law" if c is None else f"c{int(c)}"
+    return (f"{series.replace(' ', '')}_{what}_{mesh}_h{straight:g}_E{E_factor:g}"
+            f"_{consolidation}" + (f"_{walls}" if walls else ""))
 
 
-def job(hopper, series, c, mesh, straight, E_factor=1.0):
-    tag = tag_of(series, c, mesh, straight, E_factor)
+# The wall series: how the arch's abutments on the walls move B_crit.
+WALLS = {"phiw25": '[walls]\nfriction_angle = 25.0\n', "fixed": '[walls]\ncondition = "fixed"\n'}
+
+
+def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling", walls=None):
+    tag = tag_of(series, c, mesh, straight, E_factor, consolidation, walls)
     d = RUNS / tag
     d.mkdir(parents=True, exist_ok=True)
     (d / "material.toml").write_text(material(c, E_factor))
@@ -87,11 +101,18 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0):
     (d / "case.toml").write_text(
         f'base = "{ROOT / "cases" / "case1_collapse.toml"}"\n'
         'material = "material.toml"\n'
-        f'title = "uniform cohesion {c:g} Pa, straight section {straight:g} m"\n'
-        f"[geometry]\nheight_straight = {straight}\n"
+        + (f'title = "uniform cohesion {c:g} Pa, straight section {straight:g} m"\n'
+           if c is not None else
+           f'title = "case 1, shear-tester cohesion (intercept fit), {consolidation} '
+           f'consolidation"\n')
+        + f"[geometry]\nheight_straight = {straight}\n"
         f"[mesh]\nsize_bulk = {bulk}\nsize_outlet = {gate}\nsize_transition = {gate}\n"
-        "[model]\ndegree = 2\n[filling]\nlayers = 3\n[output]\nplots = false\n")
-    B = arch_estimate(c)
+        "[model]\ndegree = 2\n[filling]\nlayers = 3\n[output]\nplots = false\n"
+        f'[opening]\nconsolidation = "{consolidation}"\n' + WALLS.get(walls, ""))
+    if c is None:  # case 1's law: B_arch from the consolidation over the outlet
+        B = 0.07 if consolidation == "flow" else 0.25
+    else:
+        B = arch_estimate(c)
     lo, hi = 0.35 * B, min(1.8 * B, 0.5)
     env = dict(os.environ, OMP_NUM_THREADS="1")
     done = d / "critical_outlet" / "critical_outlet.json"
@@ -119,8 +140,9 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0):
             hi = min(1.6 * hi, 0.52)
         else:
             break
-    row = {"tag": tag, "series": series, "c": c, "mesh": mesh, "straight": straight,
-           "E_factor": E_factor, "cells": None, "bracketed": result.get("bracketed", False),
+    row = {"tag": tag, "series": series + (f" ({walls})" if walls else ""), "c": c,
+           "mesh": mesh, "straight": straight,
+           "E_factor": E_factor, "consolidation": consolidation, "cells": None, "bracketed": result.get("bracketed", False),
            "reason": result.get("reason", ""), "trials": len(result["trials"]),
            "seconds": sum(t["seconds"] for t in result["trials"]),
            "F_of_B": [(t["outlet_width"], t["factor_of_safety"]) for t in result["trials"]]}
@@ -129,9 +151,13 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0):
         near = min(result["trials"], key=lambda t: abs(t["outlet_width"] - Bc))
         arch = near["arch_theory"]
         s = json.loads((Path(near["results"]) / "summary.json").read_text())
+        own = arch["jenike_with_the_model_strength_law"]
+        jen = s["analytic"]["jenike"]["with_intercept"]
         row.update({"B_crit": Bc, "B_arch": arch["B_arch"], "ratio": Bc / arch["B_arch"],
                     "rho_outlet": arch["density"], "H": arch["H"],
-                    "half_angle": arch["half_angle_deg"], "cells": s["mesh"]["cells"]})
+                    "cohesion_outlet": arch["cohesion"],
+                    "half_angle": arch["half_angle_deg"], "cells": s["mesh"]["cells"],
+                    "jenike_B_min": jen.get("B_min"), "jenike_own_law_B_min": own["B_min"]})
     return row
 
 
@@ -148,6 +174,15 @@ def plan(quick):
     if not quick:
         for h in (0.2, 0.5):
             jobs.append(("overburden", 250.0, "M2", h, 1.0))
+    # Why the shallow ratio is below 1: the walls (rougher, then rigid) and
+    # the last of the overburden (no straight section), c = 250 Pa, M1.
+    jobs.append(("walls", 250.0, "M1", SHALLOW, 1.0, "filling", "phiw25"))
+    jobs.append(("walls", 250.0, "M1", SHALLOW, 1.0, "filling", "fixed"))
+    jobs.append(("overburden", 250.0, "M1", 0.005, 1.0))
+    # Case 1 with the shear tester's cohesion, both consolidation states.
+    for cons in ("flow", "filling"):
+        for m in (["M1"] if quick else ["M1", "M2"]):
+            jobs.append(("case 1", None, m, FULL, 1.0, cons))
     return jobs
 
 
@@ -157,8 +192,9 @@ def f(v, spec):
 
 def write_results(rows):
     RESULTS.mkdir(parents=True, exist_ok=True)
-    keys = ["series", "c", "mesh", "cells", "straight", "E_factor", "B_crit", "B_arch",
-            "ratio", "rho_outlet", "H", "half_angle", "trials", "seconds", "reason"]
+    keys = ["series", "c", "consolidation", "mesh", "cells", "straight", "E_factor", "B_crit",
+            "B_arch", "ratio", "rho_outlet", "cohesion_outlet", "H", "half_angle",
+            "jenike_B_min", "jenike_own_law_B_min", "trials", "seconds", "reason"]
     with open(RESULTS / "arching.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
@@ -179,6 +215,8 @@ def write_results(rows):
         if "error" in r:
             lines.append(f"| {r['tag']} | error: {r['error']} |")
             continue
+        if r["c"] is None:
+            continue
         Bc = f(r.get("B_crit") and 1e3 * r["B_crit"], ".1f")
         Ba = f(r.get("B_arch") and 1e3 * r["B_arch"], ".1f")
         lines.append(
@@ -191,11 +229,34 @@ def write_results(rows):
     lines += ["", "Mesh convergence (shallow bin): B_crit on the two finest meshes", ""]
     for c in COHESIONS:
         by_mesh = {r["mesh"]: r.get("B_crit") for r in rows
-                   if r.get("series") == "shallow" and r["c"] == c}
+                   if r.get("series") == "shallow" and r.get("c") == c}
         if by_mesh.get("M2") and by_mesh.get("M3"):
             lines.append(f"- c = {c:g} Pa: M2 {1e3 * by_mesh['M2']:.1f} mm, "
                          f"M3 {1e3 * by_mesh['M3']:.1f} mm, difference "
                          f"{100 * abs(by_mesh['M3'] / by_mesh['M2'] - 1):.1f} %")
+    lines += ["", "## Case 1: the shear tester's cohesion (intercept fit), both consolidations",
+              "", "Full bin (1.41 m straight section). Jenike: B_min of the shear tester's flow "
+              "function (intercept fit, `hopper analytic`) and with the model's own strength "
+              "law sigma_c = k (c0 + c1 s1), both at the geometry of the trial nearest "
+              "B_crit; B_arch: the self-weight arch with the consolidated cohesion over the "
+              "outlet.", "",
+              "| consolidation | mesh | cells | B_crit (mm) | c over the outlet (Pa) | "
+              "B_arch (mm) | Jenike B_min, shear tester (mm) | Jenike B_min, model's law (mm) "
+              "| B_crit / Jenike | trials | s |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r.get("c", 0) is not None or "error" in r:
+            continue
+        if not r.get("B_crit"):
+            lines.append(f"| {r['consolidation']} | {r['mesh']} | | not bracketed: "
+                         f"{r['reason']} |")
+            continue
+        jb = r.get("jenike_B_min")
+        lines.append(
+            f"| {r['consolidation']} | {r['mesh']} | {r['cells']} | {1e3 * r['B_crit']:.1f} | "
+            f"{r['cohesion_outlet']:.0f} | {1e3 * r['B_arch']:.1f} | "
+            f"{f(jb and 1e3 * jb, '.1f')} | {f(r['jenike_own_law_B_min'] and 1e3 * r['jenike_own_law_B_min'], '.1f')} | "
+            f"{f(jb and r['B_crit'] / jb, '.2f')} | {r['trials']} | {r['seconds']:.0f} |")
     (RESULTS / "arching.md").write_text("\n".join(lines) + "\n")
     plot(rows)
 
@@ -210,23 +271,26 @@ def plot(rows):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     ax = axes[0]
     for r in rows:
-        if r.get("series") not in ("shallow", "full") or "F_of_B" not in r:
+        if r.get("series") not in ("shallow", "full", "case 1") or "F_of_B" not in r:
             continue
         pts = sorted((B, F) for B, F in r["F_of_B"] if F is not None)
         if not pts:
             continue
         style = "-o" if r["series"] == "shallow" else "--s"
+        label = (f"{r['series']}, c {r['c']:g}" if r["c"] is not None
+                 else f"case 1, {r['consolidation']}")
         ax.plot([1e3 * B for B, _ in pts], [F for _, F in pts], style, ms=3,
-                label=f"{r['series']}, c {r['c']:g}, {r['mesh']}")
+                label=f"{label}, {r['mesh']}")
     ax.axhline(1, color="k", lw=0.8)
     ax.set_xlabel("outlet width B (mm)")
     ax.set_ylabel("factor of safety F")
     ax.set_title("F(B) of the collapse analysis")
     ax.legend(fontsize=6, ncol=2)
     ax = axes[1]
-    for series, mk in (("shallow", "o"), ("full", "s"), ("E x 10", "^"), ("overburden", "D")):
+    for series, mk in (("shallow", "o"), ("full", "s"), ("E x 10", "^"), ("overburden", "D"),
+                       ("walls", "v")):
         pts = [(1e3 * r["B_arch"], 1e3 * r["B_crit"]) for r in rows
-               if r.get("series") == series and r.get("B_crit")]
+               if r.get("series", "").startswith(series) and r.get("B_crit")]
         if pts:
             ax.plot(*zip(*pts), mk, label=series)
     lim = max([1e3 * r["B_arch"] for r in rows if r.get("B_arch")] + [100]) * 1.1

@@ -5,8 +5,11 @@
 #include "arch_reference.h"
 #include "collapse.h"
 #include "critical_outlet.h"
+#include "flow_consolidation.h"
+#include "powder_laws.h"
 #include "test_support.h"
 
+#include <dolfinx/mesh/utils.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -125,4 +128,77 @@ TEST(Arching, WideOutletCollapsesInALocalMechanismOverTheOutlet)
   const CollapseVerdict v = collapse_verdict(o.collapse);
   EXPECT_NE(v.outcome, "arching");
   EXPECT_NE(v.outcome, "undetermined");
+}
+
+TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)
+{
+  // Case 1's cohesion law (intercept fit), coarse mesh: after the flow
+  // consolidation every converging-section cell has s1 = rho g r s(theta)
+  // (1 + sin delta) of the radial field at its centroid and c = c0 + c1 s1;
+  // the straight section keeps the filling's history.
+  Case cs = shallow_bin(0.0);
+  cs.geometry.height_straight = 0.3;
+  cs.material.c0 = 32.5;
+  cs.material.c1 = 0.1669;
+  cs.model.degree = 1;
+  cs.opening.consolidation = "flow";
+  HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, cs, "flow_consolidation");
+  LinearSolver solver(MPI_COMM_WORLD, "fc_", test::direct_solver_options());
+  HopperModel model(hm, cs);
+  test::fill(model, solver, cs);
+  const auto& m = model.material();
+  auto value = [&](const dolfinx::fem::Function<T>& f, std::int32_t cell)
+  { return f.x()->array()[model.cell_space()->dofmap()->cell_dofs(cell)[0]]; };
+  std::vector<double> s1_filled;
+  for (std::int32_t cell : model.powder_cells())
+    s1_filled.push_back(value(*m.s1_hist(), cell));
+
+  PowderLaws laws(model, cs.material, cs.filling);
+  const FlowConsolidation fc = apply_flow_consolidation(model, laws, cs);
+  ASSERT_TRUE(fc.field.exists);
+  EXPECT_GT(fc.cells, 0);
+  // An independent evaluation: the field solved again, s(theta) read off at
+  // the nearest profile point (one every 0.2 deg: within 0.2 %, where the
+  // code interpolates linearly).
+  const analytic::RadialFieldSolution field = analytic::solve_radial_stress_field(
+      analytic::ChannelShape::plane, cs.material.delta, cs.walls.friction_angle,
+      cs.geometry.half_angle_deg());
+  const double alpha = cs.geometry.half_angle_deg() * M_PI / 180;
+  const double y_apex = -0.5 * cs.geometry.outlet_width / std::tan(alpha);
+  const std::vector<double> mid = [&]
+  {
+    std::vector<std::int32_t> cells = model.powder_cells();
+    return dolfinx::mesh::compute_midpoints(*model.mesh(), 2, cells);
+  }();
+  int converging = 0, straight = 0;
+  for (std::size_t i = 0; i < model.powder_cells().size(); ++i)
+  {
+    const std::int32_t cell = model.powder_cells()[i];
+    const double x = mid[3 * i], y = mid[3 * i + 1];
+    const double s1 = value(*m.s1_hist(), cell);
+    EXPECT_NEAR(value(*m.cohesion(), cell), cs.material.c0 + cs.material.c1 * s1,
+                1e-9 * (1 + s1));
+    if (y > cs.geometry.height_converging)
+    {
+      EXPECT_EQ(s1, s1_filled[i]);
+      ++straight;
+      continue;
+    }
+    const double theta = std::atan2(std::abs(x), y - y_apex) * 180 / M_PI;
+    std::size_t k = 0;
+    for (std::size_t j = 1; j < field.theta_deg.size(); ++j)
+      if (std::abs(field.theta_deg[j] - theta) < std::abs(field.theta_deg[k] - theta))
+        k = j;
+    const double expected = value(*m.rho(), cell) * cs.model.gravity
+                            * std::hypot(x, y - y_apex) * field.s[k]
+                            * (1 + std::sin(cs.material.delta * M_PI / 180));
+    EXPECT_NEAR(s1, expected, 5e-3 * expected) << "theta " << theta << " deg, r "
+                                                << std::hypot(x, y - y_apex) << " m";
+    ++converging;
+  }
+  EXPECT_GT(converging, 10);
+  EXPECT_GT(straight, 10);
+  // Flow consolidates the outlet far less than the filling with the gate
+  // closed (case 1: 381 against 6255 Pa).
+  EXPECT_LT(fc.s1_outlet_flow, 0.5 * fc.s1_outlet_filling);
 }

@@ -30,7 +30,7 @@ CollapseAnalysis factor_of_safety(double c, double B)
   LinearSolver solver(MPI_COMM_WORLD, "co_", test::direct_solver_options());
   HopperModel model(hm, cs);
   test::fill(model, solver, cs);
-  return collapse_outlet(model, solver, test::newton(cs), CollapseSettings{});
+  return collapse_outlet(model, solver, test::newton(cs), cs.geometry);
 }
 } // namespace
 

@@ -4,11 +4,12 @@ outlet width of a uniform-cohesion powder, F(B) = 1, against Jenike's
 self-weight arch B_arch = H(alpha) sigma_c / (rho g).
 
     python3 bench/arching.py [--hopper build/hopper] [--jobs 2] [--quick]
+                             [--reuse] [--only TAG] [--report-only]
 
 The powder is case 1's flour with a uniform cohesion c (c1 = 0) and
 associated flow (psi = phi; see docs/model.md section 15 for why), filled in
 3 layers in plane strain, P2, and opened by the collapse analysis
-(cases/case1_collapse.toml). `hopper critical-outlet` finds F(B) = 1 by
+(cases/case1_plastic.toml opened with model = "collapse"). `hopper critical-outlet` finds F(B) = 1 by
 regula falsi on the factor of safety; every trial re-meshes with the outlet
 width B (the converging section keeps its height, so the half angle
 changes with B). B_arch is evaluated by the hopper at the trial nearest to
@@ -48,6 +49,7 @@ MESHES = {"M1": (0.040, 0.010), "M2": (0.020, 0.005), "M3": (0.010, 0.0025)}
 COHESIONS = (100.0, 250.0, 500.0)
 SHALLOW, FULL = 0.05, 1.41
 REUSE = False
+REPORT_ONLY = False
 
 
 def material(c, E_factor):
@@ -99,7 +101,7 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
     (d / "material.toml").write_text(material(c, E_factor))
     bulk, gate = MESHES[mesh]
     (d / "case.toml").write_text(
-        f'base = "{ROOT / "cases" / "case1_collapse.toml"}"\n'
+        f'base = "{ROOT / "cases" / "case1_plastic.toml"}"\n'
         'material = "material.toml"\n'
         + (f'title = "uniform cohesion {c:g} Pa, straight section {straight:g} m"\n'
            if c is not None else
@@ -108,7 +110,8 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
         + f"[geometry]\nheight_straight = {straight}\n"
         f"[mesh]\nsize_bulk = {bulk}\nsize_outlet = {gate}\nsize_transition = {gate}\n"
         "[model]\ndegree = 2\n[filling]\nlayers = 3\n[output]\nplots = false\n"
-        f'[opening]\nconsolidation = "{consolidation}"\n' + WALLS.get(walls, ""))
+        '[opening]\nenabled = true\nmodel = "collapse"\nflow_rule = "associated"\n'
+        f'consolidation = "{consolidation}"\n' + WALLS.get(walls, ""))
     if c is None:  # case 1's law: B_arch from the consolidation over the outlet
         B = 0.07 if consolidation == "flow" else 0.25
     else:
@@ -116,7 +119,11 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
     lo, hi = 0.35 * B, min(1.8 * B, 0.5)
     env = dict(os.environ, OMP_NUM_THREADS="1")
     done = d / "critical_outlet" / "critical_outlet.json"
-    if REUSE and done.exists() and json.loads(done.read_text()).get("bracketed"):
+    if REPORT_ONLY:
+        if not done.exists():
+            return {"tag": tag, "error": "no earlier result (run without --report-only)"}
+        attempts = 0  # --report-only: the tables from the earlier runs
+    elif REUSE and done.exists() and json.loads(done.read_text()).get("bracketed"):
         attempts = 0  # --reuse: a bracketed search of an earlier run stands
     else:
         attempts = 3
@@ -313,9 +320,12 @@ def main():
     ap.add_argument("--reuse", action="store_true",
                     help="keep the bracketed searches of an earlier run (bench/runs/arching)")
     ap.add_argument("--only", default="", help="run only the jobs whose tag contains this")
+    ap.add_argument("--report-only", action="store_true",
+                    help="no runs: the tables and plot from bench/runs/arching")
     a = ap.parse_args()
-    global REUSE
+    global REUSE, REPORT_ONLY
     REUSE = a.reuse
+    REPORT_ONLY = a.report_only
     jobs = plan(a.quick)
     if a.only:
         jobs = [j for j in jobs if a.only in tag_of(*j)]

@@ -127,6 +127,10 @@ struct OpeningSettings
   /// assumes it; docs/model.md section 15).
   std::string consolidation = "filling";
   bool flow_consolidation() const { return consolidation == "flow"; }
+  /// The flow rule of the collapse search: "associated" (psi = phi, the
+  /// default: the limit is unique and Newton reaches it) or "material" (the
+  /// material's dilatancy angle; docs/model.md section 15).
+  std::string flow_rule = "associated";
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

@@ -21,6 +21,8 @@
 
 namespace hopper
 {
+/// The loosest equilibrium tolerance of the collapse analysis's solves.
+constexpr double kCollapseRtol = 1e-8;
 
 struct CollapseSettings
 {
@@ -32,6 +34,8 @@ struct CollapseSettings
   /// reaction, halved where Newton fails, down to min_release_step.
   double release_step = 0.25;
   double min_release_step = 1.0 / 64;
+  /// psi = phi in the release and the search ([opening] flow_rule).
+  bool associated = true;
   plasticity::CollapseCriterion criterion;
 };
 
@@ -45,6 +49,7 @@ struct CollapseAnalysis
   /// below F = 1 does not determine F.
   bool release_mechanism = false;
   plasticity::CollapseResult search;
+  bool associated = true;          // the flow rule it used
   double gate_release_seconds = 0;
   std::vector<std::string> gate_release_log; // one line per strength factor tried
   /// The displacement increment of the last step beyond collapse (from the

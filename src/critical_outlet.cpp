@@ -37,9 +37,9 @@ namespace
 {
 /// The collapse model's critical outlet: the width where the factor of
 /// safety F(B) = 1, by regula falsi on F(B) - 1 (Illinois: the end that
-/// stays is halved in weight), from F(min) >= 1 > F(max). A trial that
-/// stands without a determined F counts with its lower bound F_lo; one
-/// whose F is not determined otherwise ends the search (it says where).
+/// stays is halved in weight), from F(min) >= 1 > F(max). A trial whose
+/// verdict is determined but not its F counts with its lower bound F_lo;
+/// one whose verdict is not determined ends the search (it says where).
 nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
                                         const CriticalOutletSettings& s,
                                         const std::filesystem::path& out)
@@ -55,9 +55,11 @@ nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
     const auto dir = out / fmt::format("trial_{:02d}_{:.1f}mm", k++, 1e3 * width);
     const RunResult run = run_case(comm, c, dir);
     const CollapseAnalysis& a = *run.collapse;
-    // Where F is not determined but the powder stands (an equilibrium at
-    // F_lo >= 1), F_lo is a lower bound of F and stands in for it.
-    const bool bound = !a.determined() and a.stands;
+    // Where F is not determined but the verdict is (an equilibrium at
+    // F_lo >= 1: it stands; a mechanism when the gate is released at F = 1:
+    // it collapses, with F in [F_lo, 1)), F_lo is a lower bound of F and
+    // stands in for it: the bracket's ends are then still proven.
+    const bool bound = !a.determined() and a.verdict_determined();
     const double F = a.determined() and !a.below_range ? a.factor_of_safety()
                      : bound                           ? a.F_lo
                                                        : NAN;
@@ -71,7 +73,8 @@ nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
     if (rank == 0)
       fmt::print("critical-outlet: B = {:.1f} mm -> F {}\n", 1e3 * width,
                  !std::isfinite(F) ? "not determined"
-                 : bound           ? fmt::format(">= {:.3f} (stands; F not determined)", F)
+                 : bound           ? fmt::format(">= {:.3f} ({}; F not determined)", F,
+                                                 a.stands ? "stands" : "collapses")
                                    : fmt::format("= {:.3f}", F));
     return F;
   };

@@ -567,7 +567,7 @@ void HopperModel::set_plastic_parameters(bool elastic, double strength_factor)
   _points->set_elastic(elastic);
   const PlasticSettings& s = _plastic_settings;
   const double phi = std::atan(std::tan(s.phi) / strength_factor);
-  const double psi = std::min(s.psi, phi);
+  const double psi = _associated ? phi : std::min(s.psi, phi);
   auto E = _material->Ex()->x()->array();
   auto c = _material->cohesion()->x()->array();
   for (std::int32_t cell : _active)

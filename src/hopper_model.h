@@ -76,6 +76,9 @@ public:
   /// `strength_factor` F divides c and tan(phi) (strength reduction; psi is
   /// capped at the reduced phi).
   void set_plastic_parameters(bool elastic = false, double strength_factor = 1.0);
+  /// From now on psi = phi (reduced with it), whatever the material's
+  /// dilatancy: the collapse search's associated flow rule.
+  void set_associated_flow(bool on) { _associated = on; }
   /// New powder: stress free in the current displacement.
   void place_cells(const std::vector<std::int32_t>& cells);
   void commit_state();
@@ -187,6 +190,7 @@ private:
 
   // Plasticity (null when elastic).
   PlasticSettings _plastic_settings;
+  bool _associated = false;
   std::unique_ptr<plasticity::MaterialPoints> _points;
   std::shared_ptr<dolfinx::fem::Function<T>> _point_stress, _point_tangent, _plastic_strain,
       _yield_flag, _multiplier;

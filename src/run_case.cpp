@@ -194,7 +194,9 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
       run.flow = apply_flow_consolidation(model, laws, c);
     }
     run.arch = arch_over_outlet(model, c); // as filled (and consolidated): before the gate goes
-    run.collapse = collapse_outlet(model, solver, newton, c.geometry);
+    CollapseSettings settings;
+    settings.associated = c.opening.flow_rule == "associated";
+    run.collapse = collapse_outlet(model, solver, newton, c.geometry, settings);
     model.update_stress();
     FieldWriter opening_fields(model, results.path() / "opening.xdmf");
     opening_fields.write(model, 0);

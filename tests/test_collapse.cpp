@@ -39,8 +39,9 @@ TEST(Collapse, UniformCohesionArchesBelowTheArchTheoryWidthAndNotAbove)
   // Arch theory for uniform cohesion (docs/model.md section 10): the
   // critical outlet B ~ H(alpha) sigma_c / (rho g), sigma_c = 2 c cos(phi) /
   // (1 - sin(phi)); c = 250 Pa, phi = atan 0.6, rho 484-600: 0.15-0.23 m.
-  // Measured on this mesh: F = 1.22 at 0.12 m, 0.82 at 0.20 m (F = 1 at
-  // 0.158 m). The removal cascade flows at 20 mm.
+  // P1 (which locks: the P2 benchmark is tests/test_arching.cpp), the
+  // search with the default associated flow rule: F = 1.49 at 0.08 m, 0.85
+  // at 0.20 m (F = 1 at 0.162 m). The removal cascade flows at 20 mm.
   const CollapseAnalysis narrow = factor_of_safety(250.0, 0.12);
   const CollapseAnalysis wide = factor_of_safety(250.0, 0.20);
   EXPECT_TRUE(narrow.stands);
@@ -80,8 +81,8 @@ TEST(Collapse, WeakPowderCollapsesAtTheGateReleaseAndStrongerPowderStands)
 TEST(Collapse, CriticalOutletFromFEqualsOneAgreesWithArchTheory)
 {
   // hopper critical-outlet on a collapse case: F(B) = 1 by regula falsi.
-  // Uniform cohesion 250 Pa: arch theory 0.15-0.19 m; measured 0.1585 m in
-  // five runs (F 1.48 at 0.08 m, 0.83 at 0.20 m).
+  // Uniform cohesion 250 Pa, P1: arch theory 0.15-0.19 m; measured 0.1625 m
+  // in five runs (F 1.487 at 0.08 m, 0.846 at 0.20 m).
   Case cs = test::coarse_case1();
   cs.model.formulation = "plane_strain";
   cs.model.material = "mohr_coulomb";

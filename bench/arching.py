@@ -28,7 +28,8 @@ Series:
   overburden  c = 250 on the middle mesh with straight sections of 0.05,
            0.2, 0.5 and 1.41 m: how the ratio moves with the weight above.
 --quick runs the coarsest mesh only (shallow and full), for a check.
-Writes bench/results/arching.md, arching.csv and arching.png.
+Writes bench/results/arching.md, arching.csv and arching.png (the picture
+needs matplotlib: run it with Debian's /usr/bin/python3).
 """
 import argparse
 import csv
@@ -300,7 +301,8 @@ def plot(rows):
                if r.get("series", "").startswith(series) and r.get("B_crit")]
         if pts:
             ax.plot(*zip(*pts), mk, label=series)
-    lim = max([1e3 * r["B_arch"] for r in rows if r.get("B_arch")] + [100]) * 1.1
+    lim = max([1e3 * r["B_arch"] for r in rows if r.get("B_arch") and r["c"] is not None]
+              + [100]) * 1.1
     ax.plot([0, lim], [0, lim], "k-", lw=0.8, label="B_crit = B_arch")
     ax.plot([0, lim], [0, 0.5 * lim], "k:", lw=0.8, label="ratio 0.5 and 2")
     ax.plot([0, 0.5 * lim], [0, lim], "k:", lw=0.8)

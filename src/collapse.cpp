@@ -174,7 +174,8 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
           "F = " + std::to_string(F) + ", gate support " + std::to_string(next) + ": "
           + (r.converged ? "converged" : "no convergence") + " in "
           + std::to_string(r.iterations) + " it, plastic " + std::to_string(r.plastic_fraction)
-          + ", max increment " + std::to_string(r.max_increment) + " m");
+          + ", max increment " + std::to_string(r.max_increment) + " m"
+          + (r.converged or r.message.empty() ? "" : " (" + r.message.substr(0, 100) + ")"));
       if (r.converged)
       {
         body.commit();

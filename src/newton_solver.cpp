@@ -263,6 +263,15 @@ void LinearSolver::solve(Mat A, Vec x, Vec b)
   const bool confirmed = !singular.empty() and !accurate;
   if (!singular.empty())
     s << "; the factorisation reports a singular matrix: " << singular;
+  // A failed preconditioner stays failed: PETSc then refuses every later
+  // solve with the same reason, whatever the new values (measured: a
+  // collapse trial whose factorisation failed made every retry fail in 0
+  // Newton iterations). Reset, so that the next solve factorises anew.
+  if (pc_reason != PC_NOERROR or !petsc_error.empty())
+  {
+    KSPReset(_solver.ksp());
+    _last_operator = nullptr;
+  }
   throw LinearSolveError(s.str(), static_cast<int>(reason), static_cast<int>(pc_reason),
                          confirmed, relative);
 }

@@ -202,3 +202,24 @@ TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)
   // closed (case 1: 381 against 6255 Pa).
   EXPECT_LT(fc.s1_outlet_flow, 0.5 * fc.s1_outlet_filling);
 }
+
+TEST(Arching, AFailedFactorisationDuringTheGateReleaseDoesNotEndTheAnalysis)
+{
+  // bench/arching.py's walls series (phi_w = 25 deg) met this trial: the
+  // gate release at F = 1 runs away (a mechanism), and the factorisation of
+  // its last iterate fails (MUMPS). Before LinearSolver reset its KSP after
+  // a failed preconditioner, every later solve failed in 0 Newton
+  // iterations, down to F_min, and F was "below 0.1". Now it is bracketed:
+  // F = 0.751.
+  Case cs = shallow_bin(250.0);
+  cs.walls.friction_angle = 25.0;
+  const Opened o = open_at(cs, 0.23865951683748168);
+  bool factorisation_failed = false;
+  for (const std::string& line : o.collapse.gate_release_log)
+    factorisation_failed = factorisation_failed or line.find("PC failed") != std::string::npos;
+  EXPECT_TRUE(factorisation_failed) << "the trial no longer meets the failure it tests";
+  ASSERT_TRUE(o.collapse.determined());
+  EXPECT_FALSE(o.collapse.below_range);
+  EXPECT_GT(o.collapse.factor_of_safety(), 0.6);
+  EXPECT_LT(o.collapse.factor_of_safety(), 0.9);
+}

@@ -49,8 +49,8 @@ def main(run_dir):
     moving = [t for t, m, a in zip(tris, mag, active) if a and m >= threshold]
     axes[1].add_collection(PolyCollection(moving, facecolors="none", edgecolors="#d62728",
                                           linewidths=0.4))
-    axes[1].set_title(f"near the outlet; red: moves (>= {100 * threshold:.0f} % of the "
-                      f"largest increment)\n{mech.get('pattern', '')}", fontsize=9)
+    axes[1].set_title(f"near the outlet; red: moving (>= {100 * threshold:.0f} % of max)\n"
+                      f"pattern: {mech.get('pattern', '')}", fontsize=9)
     for ax in axes:
         ax.autoscale_view()
         ax.set_aspect("equal")

@@ -128,7 +128,7 @@ Mechanism describe_mechanism(const HopperModel& model, const CellGraph& graph,
   {
     m.pattern = "local";
     m.why = fmt::format("the mechanism stays over the outlet: a dome {:.0f} mm high, {:.0f} mm "
-                        "wide at the outlet ({:.0f} % of the powder moves, {:.0f} % of the "
+                        "wide at the outlet ({:.1f} % of the powder moves, {:.0f} % of the "
                         "converging wall slips)",
                         1e3 * m.height, 1e3 * m.width_at_outlet, 100 * m.moving_area_fraction,
                         100 * m.converging_wall_slip);

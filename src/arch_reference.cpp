@@ -16,30 +16,17 @@ ArchReference arch_over_outlet(const HopperModel& model, const Case& c)
   const double B = c.geometry.outlet_width;
   a.region_height = 0.5 * B;
   const auto& mesh = *model.mesh();
-  const auto& x = mesh.geometry().x();
-  const auto& dofmap = mesh.geometry().dofmap();
   const std::int32_t owned = mesh.topology().index_map(2)->size_local();
   const MaterialState& m = model.material();
-  auto cell_value = [&](const dolfinx::fem::Function<T>& f, std::int32_t cell)
-  { return f.x()->array()[model.cell_space()->dofmap()->cell_dofs(cell)[0]]; };
-  // The outlet is centred on x = 0 (the symmetry line of a half model).
   std::array<double, 3> sum = {0, 0, 0}; // area, area c, area rho
   for (std::int32_t cell : model.powder_cells())
   {
-    if (cell >= owned)
+    const CellShape shape = cell_shape(mesh, cell);
+    if (cell >= owned or !over_outlet(shape, B))
       continue;
-    auto nodes = dofmap.links(cell);
-    const double* p0 = &x[3 * nodes[0]];
-    const double* p1 = &x[3 * nodes[1]];
-    const double* p2 = &x[3 * nodes[2]];
-    const double xc = (p0[0] + p1[0] + p2[0]) / 3, yc = (p0[1] + p1[1] + p2[1]) / 3;
-    if (std::abs(xc) > 0.5 * B or yc > a.region_height)
-      continue;
-    const double area
-        = 0.5 * std::abs((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1]));
-    sum[0] += area;
-    sum[1] += area * cell_value(*m.cohesion(), cell);
-    sum[2] += area * cell_value(*m.rho(), cell);
+    sum[0] += shape.area;
+    sum[1] += shape.area * m.value(m.cohesion(), cell);
+    sum[2] += shape.area * m.value(m.rho(), cell);
   }
   MPI_Allreduce(MPI_IN_PLACE, sum.data(), 3, MPI_DOUBLE, MPI_SUM, mesh.comm());
   a.area = sum[0];

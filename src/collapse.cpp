@@ -202,7 +202,8 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
     A.mechanism_field->name = "collapse_mechanism";
     auto m = A.mechanism_field->x()->mutable_array();
     std::copy(body.failed_increment.begin(), body.failed_increment.end(), m.begin());
-    A.mechanism = describe_mechanism(model, CellGraph(model), *A.mechanism_field, g);
+    A.mechanism = describe_mechanism(model, CellGraph(model), *A.mechanism_field, g,
+                                     settings.mass_flow_wall_fraction);
   };
   double start = 1.0;
   body.from_predictor = true; // (as in the filling)

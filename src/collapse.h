@@ -36,6 +36,8 @@ struct CollapseSettings
   double min_release_step = 1.0 / 64;
   /// psi = phi in the release and the search ([opening] flow_rule).
   bool associated = true;
+  /// The mechanism's mass-flow test ([opening] mass_flow_wall_fraction).
+  double mass_flow_wall_fraction = 0.5;
   plasticity::CollapseCriterion criterion;
 };
 

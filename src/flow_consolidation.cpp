@@ -66,36 +66,28 @@ FlowConsolidation apply_flow_consolidation(HopperModel& model, PowderLaws& laws,
   const double sin_d = std::sin(c.material.delta * M_PI / 180.0);
 
   const auto& mesh = *model.mesh();
-  const auto& x = mesh.geometry().x();
-  const auto& gdofs = mesh.geometry().dofmap();
   const std::int32_t owned = mesh.topology().index_map(2)->size_local();
   const MaterialState& m = model.material();
-  auto value = [&](const dolfinx::fem::Function<T>& f, std::int32_t cell)
-  { return f.x()->array()[model.cell_space()->dofmap()->cell_dofs(cell)[0]]; };
   std::vector<std::int32_t> cells;
   std::vector<double> s1;
   std::array<double, 3> outlet = {0, 0, 0}; // area, area s1 flow, area s1 filling
   std::array<double, 4> range = {INFINITY, INFINITY, 0, 0}; // -min s1, -min c, max s1, max c
   for (std::int32_t cell : model.powder_cells())
   {
-    auto nodes = gdofs.links(cell);
-    const double* p[3] = {&x[3 * nodes[0]], &x[3 * nodes[1]], &x[3 * nodes[2]]};
-    const double xc = (p[0][0] + p[1][0] + p[2][0]) / 3, yc = (p[0][1] + p[1][1] + p[2][1]) / 3;
-    if (yc > g.height_converging)
+    const CellShape shape = cell_shape(mesh, cell);
+    if (shape.y > g.height_converging)
       continue; // the straight section keeps the filling's history
-    const double r = std::hypot(xc, yc - y_apex);
-    const double theta = std::atan2(std::abs(xc), yc - y_apex) * 180.0 / M_PI;
-    const double s = value(*m.rho(), cell) * c.model.gravity * r * stress_function(fc.field, theta)
-                     * (1 + sin_d);
+    const double r = std::hypot(shape.x, shape.y - y_apex);
+    const double theta = std::atan2(std::abs(shape.x), shape.y - y_apex) * 180.0 / M_PI;
+    const double s = m.value(m.rho(), cell) * c.model.gravity * r
+                     * stress_function(fc.field, theta) * (1 + sin_d);
     cells.push_back(cell);
     s1.push_back(s);
-    if (cell < owned and std::abs(xc) <= 0.5 * g.outlet_width and yc <= 0.5 * g.outlet_width)
+    if (cell < owned and over_outlet(shape, g.outlet_width))
     {
-      const double area = 0.5 * std::abs((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                                         - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
-      outlet[0] += area;
-      outlet[1] += area * s;
-      outlet[2] += area * value(*m.s1_hist(), cell);
+      outlet[0] += shape.area;
+      outlet[1] += shape.area * s;
+      outlet[2] += shape.area * m.value(m.s1_hist(), cell);
     }
   }
   laws.set_consolidation(cells, s1);
@@ -105,7 +97,7 @@ FlowConsolidation apply_flow_consolidation(HopperModel& model, PowderLaws& laws,
     if (cells[i] >= owned)
       continue;
     ++n;
-    const double coh = value(*m.cohesion(), cells[i]);
+    const double coh = m.value(m.cohesion(), cells[i]);
     range = {std::min(range[0], s1[i]), std::min(range[1], coh), std::max(range[2], s1[i]),
              std::max(range[3], coh)};
   }

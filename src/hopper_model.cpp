@@ -634,6 +634,17 @@ std::array<double, 2> HopperModel::plastic_fractions() const
   return {n[0] / std::max(n[2], 1.0), n[1] / std::max(n[2], 1.0)};
 }
 
+CellShape cell_shape(const dm::Mesh& mesh, std::int32_t cell)
+{
+  const auto& x = mesh.geometry().x();
+  auto nodes = mesh.geometry().dofmap().links(cell);
+  const double* p0 = &x[3 * nodes[0]];
+  const double* p1 = &x[3 * nodes[1]];
+  const double* p2 = &x[3 * nodes[2]];
+  return {(p0[0] + p1[0] + p2[0]) / 3, (p0[1] + p1[1] + p2[1]) / 3,
+          0.5 * std::abs((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1]))};
+}
+
 std::vector<double> HopperModel::cell_heights() const
 {
   std::vector<std::int32_t> cells(_mesh->geometry().dofmap().num_nodes());

@@ -34,6 +34,19 @@ struct PlasticSettings
   double tension_cutoff = 1; // tensile strength / apex c cot(phi)
 };
 
+/// A triangle's centroid and area (local cell index; P1 geometry).
+struct CellShape
+{
+  double x, y, area;
+};
+CellShape cell_shape(const dolfinx::mesh::Mesh& mesh, std::int32_t cell);
+/// The region over the outlet that arch theory looks at: |x| <= B/2,
+/// y <= B/2 (the outlet centred on x = 0).
+inline bool over_outlet(const CellShape& s, double outlet_width)
+{
+  return std::abs(s.x) <= 0.5 * outlet_width and s.y <= 0.5 * outlet_width;
+}
+
 /// Forces on the powder (N per metre of depth), x and y components.
 struct Reactions
 {

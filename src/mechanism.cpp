@@ -11,7 +11,8 @@ namespace hopper
 {
 
 Mechanism describe_mechanism(const HopperModel& model, const CellGraph& graph,
-                             const dolfinx::fem::Function<T>& du, const Geometry& g)
+                             const dolfinx::fem::Function<T>& du, const Geometry& g,
+                             double mass_flow_wall_fraction)
 {
   Mechanism m;
   // Cell means of the increment (both components), this rank's cells.
@@ -109,7 +110,7 @@ Mechanism describe_mechanism(const HopperModel& model, const CellGraph& graph,
     m.pattern = "none";
     m.why = "no increment beyond the last equilibrium was recorded";
   }
-  else if (m.reaches_top and m.converging_wall_slip >= 0.5)
+  else if (m.reaches_top and m.converging_wall_slip >= mass_flow_wall_fraction)
   {
     m.pattern = "mass flow";
     m.why = fmt::format("the mechanism reaches the top surface ({:.0f} % of the powder moves) "

@@ -8,10 +8,10 @@
 // along it (the wall is rigid: the tangential motion of the powder on it is
 // its slip). The pattern of the mechanism:
 //   - mass flow: the moving region reaches the top surface and at least
-//     half of the converging wall slips (the whole content moves, along the
-//     walls);
-//   - funnel flow: the moving region reaches the top, but less than half of
-//     the converging wall slips (a channel moves, the powder at the walls
+//     mass_flow_wall_fraction (default half) of the converging wall slips
+//     (the whole content moves, along the walls);
+//   - funnel flow: the moving region reaches the top, but less of the
+//     converging wall slips (a channel moves, the powder at the walls
 //     stays);
 //   - local: the moving region does not reach the top: what collapses is a
 //     dome over the outlet (the arch that fails), its height and width are
@@ -50,8 +50,12 @@ struct Mechanism
 
 /// Collective. `increment` is a displacement-space field (the increment at
 /// collapse); the model gives the active cells and the geometry.
+/// `mass_flow_wall_fraction`: the share of the converging wall that must
+/// slip for mass flow ([opening] mass_flow_wall_fraction, as for the
+/// cascade's verdict).
 Mechanism describe_mechanism(const HopperModel& model, const CellGraph& graph,
-                             const dolfinx::fem::Function<T>& increment, const Geometry& g);
+                             const dolfinx::fem::Function<T>& increment, const Geometry& g,
+                             double mass_flow_wall_fraction = 0.5);
 
 nlohmann::json to_json(const Mechanism& m);
 

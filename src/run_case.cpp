@@ -196,6 +196,7 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
     run.arch = arch_over_outlet(model, c); // as filled (and consolidated): before the gate goes
     CollapseSettings settings;
     settings.associated = c.opening.flow_rule == "associated";
+    settings.mass_flow_wall_fraction = c.opening.mass_flow_wall_fraction;
     run.collapse = collapse_outlet(model, solver, newton, c.geometry, settings);
     model.update_stress();
     FieldWriter opening_fields(model, results.path() / "opening.xdmf");

@@ -22,19 +22,12 @@ namespace
 /// uniform cohesion c (c1 = 0), a 0.05 m straight section, 3 layers.
 Case shallow_bin(double c, double E_factor = 1.0)
 {
-  Case cs = test::coarse_case1();
-  cs.model.formulation = "plane_strain";
-  cs.model.material = "mohr_coulomb";
+  Case cs = test::coarse_plastic_case1(c);
   cs.model.degree = 2;
-  cs.walls.theta = 0;
-  cs.filling.layers = 3;
   cs.geometry.height_straight = 0.05;
-  cs.material.c0 = c;
-  cs.material.c1 = 0;
   cs.material.dilatancy_angle = std::floor(cs.material.friction_angle_deg() * 1e4) / 1e4;
   cs.material.modulus_a *= E_factor;
   cs.material.E0 *= E_factor;
-  cs.solver.newton_rtol = 1e-9;
   cs.opening.enabled = true;
   cs.opening.model = "collapse";
   return cs;
@@ -147,11 +140,10 @@ TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)
   HopperModel model(hm, cs);
   test::fill(model, solver, cs);
   const auto& m = model.material();
-  auto value = [&](const dolfinx::fem::Function<T>& f, std::int32_t cell)
-  { return f.x()->array()[model.cell_space()->dofmap()->cell_dofs(cell)[0]]; };
+  auto value = [&](const MaterialState::Field& f, std::int32_t cell) { return m.value(f, cell); };
   std::vector<double> s1_filled;
   for (std::int32_t cell : model.powder_cells())
-    s1_filled.push_back(value(*m.s1_hist(), cell));
+    s1_filled.push_back(value(m.s1_hist(), cell));
 
   PowderLaws laws(model, cs.material, cs.filling);
   const FlowConsolidation fc = apply_flow_consolidation(model, laws, cs);
@@ -175,8 +167,8 @@ TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)
   {
     const std::int32_t cell = model.powder_cells()[i];
     const double x = mid[3 * i], y = mid[3 * i + 1];
-    const double s1 = value(*m.s1_hist(), cell);
-    EXPECT_NEAR(value(*m.cohesion(), cell), cs.material.c0 + cs.material.c1 * s1,
+    const double s1 = value(m.s1_hist(), cell);
+    EXPECT_NEAR(value(m.cohesion(), cell), cs.material.c0 + cs.material.c1 * s1,
                 1e-9 * (1 + s1));
     if (y > cs.geometry.height_converging)
     {
@@ -189,7 +181,7 @@ TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)
     for (std::size_t j = 1; j < field.theta_deg.size(); ++j)
       if (std::abs(field.theta_deg[j] - theta) < std::abs(field.theta_deg[k] - theta))
         k = j;
-    const double expected = value(*m.rho(), cell) * cs.model.gravity
+    const double expected = value(m.rho(), cell) * cs.model.gravity
                             * std::hypot(x, y - y_apex) * field.s[k]
                             * (1 + std::sin(cs.material.delta * M_PI / 180));
     EXPECT_NEAR(s1, expected, 5e-3 * expected) << "theta " << theta << " deg, r "

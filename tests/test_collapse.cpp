@@ -17,15 +17,8 @@ namespace
 /// cohesion c (c1 = 0), filled; the factor of safety at outlet width B.
 CollapseAnalysis factor_of_safety(double c, double B)
 {
-  Case cs = test::coarse_case1();
-  cs.model.formulation = "plane_strain";
-  cs.model.material = "mohr_coulomb";
-  cs.walls.theta = 0;
-  cs.filling.layers = 3;
-  cs.material.c0 = c;
-  cs.material.c1 = 0;
+  Case cs = test::coarse_plastic_case1(c);
   cs.geometry.outlet_width = B;
-  cs.solver.newton_rtol = 1e-9; // case 1's (coarse_case1 tightens it for elastic tests)
   HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, cs, "collapse");
   LinearSolver solver(MPI_COMM_WORLD, "co_", test::direct_solver_options());
   HopperModel model(hm, cs);
@@ -83,14 +76,7 @@ TEST(Collapse, CriticalOutletFromFEqualsOneAgreesWithArchTheory)
   // hopper critical-outlet on a collapse case: F(B) = 1 by regula falsi.
   // Uniform cohesion 250 Pa, P1: arch theory 0.15-0.19 m; measured 0.1625 m
   // in five runs (F 1.487 at 0.08 m, 0.846 at 0.20 m).
-  Case cs = test::coarse_case1();
-  cs.model.formulation = "plane_strain";
-  cs.model.material = "mohr_coulomb";
-  cs.walls.theta = 0;
-  cs.filling.layers = 3;
-  cs.material.c0 = 250;
-  cs.material.c1 = 0;
-  cs.solver.newton_rtol = 1e-9;
+  Case cs = test::coarse_plastic_case1(250.0);
   cs.opening.enabled = true;
   cs.opening.model = "collapse";
   const auto dir = test::scratch_dir(MPI_COMM_WORLD, "collapse_critical_outlet");

@@ -47,6 +47,19 @@ Case coarse_case1()
   return c;
 }
 
+Case coarse_plastic_case1(double c)
+{
+  Case cs = coarse_case1();
+  cs.model.formulation = "plane_strain";
+  cs.model.material = "mohr_coulomb";
+  cs.walls.theta = 0;
+  cs.filling.layers = 3;
+  cs.material.c0 = c;
+  cs.material.c1 = 0;
+  cs.solver.newton_rtol = 1e-9; // case 1's (coarse_case1 tightens it for elastic tests)
+  return cs;
+}
+
 fs::path hopper_msh(MPI_Comm comm, const Case& c, const std::string& name)
 {
   const fs::path msh = scratch_dir(comm, "mesh_" + name) / (name + ".msh");

@@ -23,6 +23,9 @@ std::filesystem::path scratch_dir(MPI_Comm comm, const std::string& name);
 
 /// Case 1 as shipped, on a coarse mesh so tests run in seconds.
 Case coarse_case1();
+/// coarse_case1 in plane strain with Mohr-Coulomb plasticity (theta 0),
+/// 3 layers, a uniform cohesion c (c1 = 0), Newton to case 1's 1e-9.
+Case coarse_plastic_case1(double c);
 
 /// The case's hopper meshed by gmsh (collective on `comm`) into a fresh
 /// scratch file `name`.msh; returns its path (read it on any comm).

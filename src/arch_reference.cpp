@@ -3,8 +3,6 @@
 #include "analytic/critical_outlet.h"
 #include "analytic/radial_stress_field.h"
 
-#include <dolfinx/mesh/utils.h>
-
 #include <cmath>
 
 namespace hopper
@@ -34,17 +32,18 @@ ArchReference arch_over_outlet(const HopperModel& model, const Case& c)
     return a; // no powder over the outlet: no arch to speak of
   a.cohesion = sum[1] / a.area;
   a.density = sum[2] / a.area;
+  // The unconfined yield strength of the Mohr-Coulomb locus: sigma_c = k c.
   const double phi = std::atan(c.material.m);
+  const double k = 2 * std::cos(phi) / (1 - std::sin(phi));
   a.friction_angle_deg = phi * 180.0 / M_PI;
-  a.sigma_c = 2 * a.cohesion * std::cos(phi) / (1 - std::sin(phi));
+  a.sigma_c = k * a.cohesion;
   a.half_angle_deg = c.geometry.half_angle_deg();
   a.H = analytic::arching_function_H(analytic::ChannelShape::plane, a.half_angle_deg);
   a.B_arch = a.H * a.sigma_c / (a.density * c.model.gravity);
   a.width_ratio = B / a.B_arch;
 
-  // Jenike with the model's own flow function.
-  const double k = 2 * std::cos(phi) / (1 - std::sin(phi));
-  const double phi_w = c.walls.condition == WallCondition::coulomb ? c.walls.friction_angle : 0;
+  // Jenike with the model's own flow function, sigma_c = k (c0 + c1 s1).
+  const double phi_w = c.walls.model_friction_angle_deg();
   try
   {
     ArchReference::OwnLaw& j = a.jenike_own_law;

@@ -95,6 +95,11 @@ struct WallSettings
   {
     return condition == WallCondition::coulomb ? std::tan(friction_angle * M_PI / 180.0) : 0.0;
   }
+  /// ... as an angle (deg): phi_w on Coulomb walls, else 0.
+  double model_friction_angle_deg() const
+  {
+    return condition == WallCondition::coulomb ? friction_angle : 0.0;
+  }
 };
 
 /// Filling layer by layer with the outlet closed (docs/model.md section 5).

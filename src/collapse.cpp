@@ -95,6 +95,15 @@ public:
       m = std::max(m, std::abs(_u_n[i] - _u_filled[i]));
     return max_over_ranks(_model.mesh()->comm(), m);
   }
+  /// Back to the filled displacement (the material points are restored
+  /// by the caller); the filled state becomes the committed one.
+  void reset_to_filled()
+  {
+    auto u = _model.displacement()->x()->mutable_array();
+    std::copy(_u_filled.begin(), _u_filled.end(), u.begin());
+    _model.refresh_state();
+    commit();
+  }
   /// max |u_n|, filling included (the gate release's reference).
   double max_total_displacement() const
   {
@@ -134,17 +143,12 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   // restored and the release tried at smaller F (the powder made
   // stronger), down to F_min, so that F < 1 is bracketed too.
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<double> u_filled(model.displacement()->x()->array().begin(),
-                                     model.displacement()->x()->array().end());
   const plasticity::MaterialPoints::Committed filled = model.points().committed();
   auto restore_filled = [&]
   {
-    auto u = model.displacement()->x()->mutable_array();
-    std::copy(u_filled.begin(), u_filled.end(), u.begin());
     model.points().restore(filled);
     model.set_gate_support(1.0);
-    model.refresh_state();
-    body.commit(); // the filled state is the committed one again
+    body.reset_to_filled();
   };
   model.set_gate_support(1.0);
   body.commit();

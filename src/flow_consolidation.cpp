@@ -1,37 +1,19 @@
 #include "flow_consolidation.h"
 
+#include "analytic/critical_outlet.h"
 #include "errors.h"
 
 #include <fmt/format.h>
 
-#include <algorithm>
 #include <cmath>
 
 namespace hopper
 {
 
-namespace
-{
-/// s(theta) of the field's profile, linear between its points.
-double stress_function(const analytic::RadialFieldSolution& f, double theta_deg)
-{
-  const auto& t = f.theta_deg;
-  if (theta_deg <= t.front())
-    return f.s.front();
-  if (theta_deg >= t.back())
-    return f.s.back();
-  const auto it = std::upper_bound(t.begin(), t.end(), theta_deg);
-  const std::size_t i = static_cast<std::size_t>(it - t.begin());
-  const double w = (theta_deg - t[i - 1]) / (t[i] - t[i - 1]);
-  return f.s[i - 1] + w * (f.s[i] - f.s[i - 1]);
-}
-} // namespace
-
 analytic::RadialFieldSolution flow_field(const Case& c)
 {
   const double alpha = c.geometry.half_angle_deg();
-  const double phi_w = c.walls.condition == WallCondition::coulomb ? c.walls.friction_angle
-                                                                   : 0.0;
+  const double phi_w = c.walls.model_friction_angle_deg();
   auto refuse = [&](const std::string& why)
   {
     throw InputError(fmt::format("{}: [opening] consolidation = \"flow\": Jenike's radial "
@@ -80,7 +62,7 @@ FlowConsolidation apply_flow_consolidation(HopperModel& model, PowderLaws& laws,
     const double r = std::hypot(shape.x, shape.y - y_apex);
     const double theta = std::atan2(std::abs(shape.x), shape.y - y_apex) * 180.0 / M_PI;
     const double s = m.value(m.rho(), cell) * c.model.gravity * r
-                     * stress_function(fc.field, theta) * (1 + sin_d);
+                     * analytic::interpolate_table(fc.field.theta_deg, fc.field.s, theta) * (1 + sin_d);
     cells.push_back(cell);
     s1.push_back(s);
     if (cell < owned and over_outlet(shape, g.outlet_width))

@@ -136,6 +136,13 @@ struct OpeningSettings
   /// default: the limit is unique and Newton reaches it) or "material" (the
   /// material's dilatancy angle; docs/model.md section 15).
   std::string flow_rule = "associated";
+  /// The Newton damping of the collapse analysis (newton_solver.h
+  /// LineSearch): "directional" (a step may follow a soft mechanism
+  /// direction, so Newton stops short of the limit less often),
+  /// "residual" (backtracking on ||R||, as the filling), or "auto" (the
+  /// default: directional with the associated flow rule, residual with the
+  /// material's; plastic_problem.h line_search_for).
+  std::string line_search = "auto";
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

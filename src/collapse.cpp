@@ -44,8 +44,35 @@ public:
   {
     NewtonSettings ns{s.rtol, s.max_iterations, s.max_backtracks};
     ns.fallbacks = false; // not converging is the answer looked for
-    const NewtonReport r = from_predictor ? _model.solve_from_elastic_predictor(solver, ns)
-                                          : _model.solve(solver, ns);
+    ns.line_search = s.line_search;
+    NewtonReport r = newton(solver, ns);
+    // A stalled step (the iteration limit, no solver error) is tried once
+    // more from the committed state with the other line search: near the
+    // limit each stalls at states where the other does not (measured on
+    // case 1, docs/numerics.md), and a step counts as beyond collapse only
+    // if both fail. The report kept is the one whose iterate went further
+    // (the clearer mechanism).
+    if (retry_stalled_steps and !r.converged and r.iteration_limit)
+    {
+      const double first_increment = increment_norm();
+      std::vector<double> first_u(_model.displacement()->x()->array().begin(),
+                                  _model.displacement()->x()->array().end());
+      rollback();
+      NewtonSettings other = ns;
+      other.line_search = ns.line_search == LineSearch::directional ? LineSearch::residual
+                                                                     : LineSearch::directional;
+      NewtonReport r2 = newton(solver, other);
+      r2.iterations += r.iterations;
+      if (r2.converged or increment_norm() >= first_increment)
+        r = r2;
+      else
+      {
+        auto u = _model.displacement()->x()->mutable_array();
+        std::copy(first_u.begin(), first_u.end(), u.begin());
+        _model.refresh_state();
+        r.iterations = r2.iterations; // both attempts' solves
+      }
+    }
     plasticity::StepReport rep;
     rep.converged = r.converged;
     rep.iterations = r.iterations;
@@ -58,19 +85,18 @@ public:
     rep.ill_conditioned = r.poor_solution; // a PETSc error is never a mechanism
     rep.blended_iterations = r.regularised_iterations;
     rep.plastic_fraction = _model.plastic_fractions()[0];
-    double m = 0;
-    auto u = _model.displacement()->x()->array();
-    for (std::size_t i = 0; i < u.size(); ++i)
-      m = std::max(m, std::abs(u[i] - _u_n[i]));
-    rep.max_increment = max_over_ranks(_model.mesh()->comm(), m);
+    rep.max_increment = increment_norm();
     if (!r.converged) // the mechanism, if this was beyond collapse
     {
+      auto u = _model.displacement()->x()->array();
       failed_increment.resize(u.size());
       for (std::size_t i = 0; i < u.size(); ++i)
         failed_increment[i] = u[i] - _u_n[i];
     }
     return rep;
   }
+  /// Retry a stalled step with the other line search (CollapseSettings).
+  bool retry_stalled_steps = true;
 
   void commit() override
   {
@@ -116,6 +142,21 @@ public:
   }
 
 private:
+  NewtonReport newton(LinearSolver& solver, const NewtonSettings& ns)
+  {
+    return from_predictor ? _model.solve_from_elastic_predictor(solver, ns)
+                          : _model.solve(solver, ns);
+  }
+  /// max |u - u_n| over the ranks.
+  double increment_norm() const
+  {
+    double m = 0;
+    auto u = _model.displacement()->x()->array();
+    for (std::size_t i = 0; i < u.size(); ++i)
+      m = std::max(m, std::abs(u[i] - _u_n[i]));
+    return max_over_ranks(_model.mesh()->comm(), m);
+  }
+
   HopperModel& _model;
   std::vector<double> _u_n, _u_filled;
 };
@@ -130,6 +171,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   model.set_associated_flow(settings.associated);
   A.associated = settings.associated;
   HopperIncrement body(model);
+  body.retry_stalled_steps = settings.retry_stalled_steps;
   plasticity::StepSettings s;
   // Equilibrium to 1e-8 of the load at most: the case's 1e-9 sits at the
   // round-off floor of the P2 plastic residual on 10^4 cells, and Newton
@@ -137,6 +179,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   // 1, 20/5 mm). F's bracket is 0.5 %, far above what this changes.
   s.rtol = std::max(newton.rtol, kCollapseRtol);
   s.max_iterations = settings.criterion.max_iterations;
+  s.line_search = settings.line_search;
   s.verbose = verbose;
 
   // The gate goes: its support becomes a nodal force, ramped from its

@@ -36,6 +36,12 @@ struct CollapseSettings
   double min_release_step = 1.0 / 64;
   /// psi = phi in the release and the search ([opening] flow_rule).
   bool associated = true;
+  /// The Newton damping of the release and the search ([opening]
+  /// line_search).
+  LineSearch line_search = LineSearch::directional;
+  /// A step that stalls (Newton's iteration limit, no solver error) is
+  /// tried again with the other line search before it is judged.
+  bool retry_stalled_steps = true;
   /// The mechanism's mass-flow test ([opening] mass_flow_wall_fraction).
   double mass_flow_wall_fraction = 0.5;
   /// Rounds ([opening] max_rounds): where the powder over the outlet

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <tuple>
 #include <sstream>
 
 namespace hopper
@@ -384,6 +385,56 @@ void NonlinearProblem::assemble_jacobian()
   MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY);
 }
 
+LineSearchStep directional_line_search(
+    double g0, const std::function<std::pair<double, double>(double)>& trial,
+    int max_evaluations)
+{
+  // The slope is sought to half its start, |g(alpha)| <= g0 / 2 (a loose
+  // test: the next Newton step does the rest), with alpha <= 16.
+  constexpr double eta = 0.5, max_alpha = 16.0;
+  if (!(g0 > 0))
+    return {NAN, NAN};
+  double a_lo = 0, g_lo = g0, a_hi = INFINITY, g_hi = NAN;
+  double alpha = 1.0, best_alpha = NAN, best_g = INFINITY, norm = NAN, best_norm = NAN;
+  for (int k = 0; k <= max_evaluations; ++k)
+  {
+    double g;
+    std::tie(norm, g) = trial(alpha);
+    if (!std::isfinite(norm) or !std::isfinite(g))
+    {
+      a_hi = alpha; // too far (a state that cannot be evaluated): back off
+      g_hi = NAN;
+      alpha = 0.5 * (a_lo + alpha);
+      continue;
+    }
+    if (std::abs(g) < best_g)
+    {
+      best_g = std::abs(g);
+      best_alpha = alpha;
+      best_norm = norm;
+    }
+    if (std::abs(g) <= eta * g0)
+      return {alpha, norm};
+    if (g > 0)
+      std::tie(a_lo, g_lo) = std::pair{alpha, g};
+    else
+      std::tie(a_hi, g_hi) = std::pair{alpha, g};
+    if (std::isinf(a_hi)) // still descending: secant extrapolation, at least doubling
+      alpha = std::min(max_alpha, std::max(2 * a_lo, a_lo * g0 / (g0 - g_lo)));
+    else if (std::isfinite(g_hi)) // bracketed: regula falsi
+      alpha = a_lo + (a_hi - a_lo) * g_lo / (g_lo - g_hi);
+    else
+      alpha = 0.5 * (a_lo + a_hi);
+    if (a_lo >= max_alpha)
+      break;
+  }
+  if (!std::isfinite(best_alpha))
+    return {NAN, NAN};
+  if (best_alpha != alpha or norm != best_norm)
+    best_norm = trial(best_alpha).first;
+  return {best_alpha, best_norm};
+}
+
 NewtonReport NonlinearProblem::solve(LinearSolver& solver,
                                      const NewtonSettings& settings)
 {
@@ -486,9 +537,39 @@ NewtonReport NonlinearProblem::solve(LinearSolver& solver,
     }
 
 
-    // Backtracking: accept the first step that lowers ||F||, else the best.
     std::copy(u.array().begin(), u.array().end(),
               _u_trial.mutable_array().begin());
+    if (settings.line_search == LineSearch::directional)
+    {
+      // g(alpha) = du . F(u0 - alpha du); _b holds F(u0), just solved for.
+      auto slope = [&]
+      {
+        double g = 0;
+        VecDot(_du_petsc, _b_petsc, &g);
+        return g;
+      };
+      auto u0 = _u_trial.array();
+      auto du = _du.array();
+      auto trial = [&](double alpha)
+      {
+        auto ua = u.mutable_array();
+        for (std::size_t i = 0; i < ua.size(); ++i)
+          ua[i] = u0[i] - alpha * du[i];
+        const double r = assemble_residual();
+        return std::pair{r, std::isfinite(r) ? slope() : NAN};
+      };
+      const LineSearchStep step
+          = directional_line_search(slope(), trial, settings.max_backtracks);
+      if (std::isfinite(step.alpha))
+      {
+        norm = step.norm;
+        report.residuals.push_back(norm);
+        continue;
+      }
+      // Not a descent direction: backtracking on ||F|| instead.
+    }
+
+    // Backtracking: accept the first step that lowers ||F||, else the best.
     double alpha = 1.0, best_alpha = 1.0, best_norm = INFINITY;
     for (int k = 0; k <= settings.max_backtracks; ++k, alpha *= 0.5)
     {

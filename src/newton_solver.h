@@ -49,6 +49,33 @@ private:
   Mat _last_operator = nullptr;
 };
 
+/// How a Newton step is damped.
+enum class LineSearch
+{
+  /// Backtracking on ||F||: the first of 1, 1/2, ... that lowers it, else
+  /// the best one tried.
+  residual,
+  /// Along the step, the zero of the residual's component on it
+  /// (du . F(u - alpha du), the energy's slope where F is a gradient):
+  /// lets the iterate follow a soft direction (a mechanism near a limit
+  /// load) where ||F|| rises on the way (Crisfield 1991, section 9.3).
+  directional,
+};
+
+struct LineSearchStep
+{
+  double alpha, norm; // the step taken and ||F|| there; NaN: none
+};
+/// The directional line search along a Newton step du (u(alpha) = u0 -
+/// alpha du): g0 = du . F(u0) (> 0 for a descent direction, else NaN is
+/// returned and nothing tried); trial(alpha) sets u(alpha) and returns
+/// (||F||, du . F) there. Accepts |g| <= g0/2, by secant extrapolation
+/// (alpha up to 16) and regula falsi, at most max_evaluations + 1 trials,
+/// else the best; u is left at the step taken.
+LineSearchStep directional_line_search(
+    double g0, const std::function<std::pair<double, double>(double)>& trial,
+    int max_evaluations);
+
 struct NewtonSettings
 {
   double rtol = 1e-9;        // ||F|| <= rtol ||F(0)||
@@ -59,6 +86,7 @@ struct NewtonSettings
   /// predictor. Off in a collapse search, where not converging is the
   /// answer looked for.
   bool fallbacks = true;
+  LineSearch line_search = LineSearch::residual;
 };
 
 struct NewtonReport

@@ -196,6 +196,10 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
     run.arch = arch_over_outlet(model, c); // as filled (and consolidated): before the gate goes
     CollapseSettings settings;
     settings.associated = c.opening.flow_rule == "associated";
+    settings.line_search = c.opening.line_search == "auto"
+                               ? plasticity::line_search_for(settings.associated)
+                           : c.opening.line_search == "residual" ? LineSearch::residual
+                                                                 : LineSearch::directional;
     settings.mass_flow_wall_fraction = c.opening.mass_flow_wall_fraction;
     settings.max_rounds = c.opening.max_rounds;
     settings.emptied_fraction = c.opening.mass_flow_fallen_fraction;

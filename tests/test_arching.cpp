@@ -40,7 +40,7 @@ struct Opened
   ArchReference arch;
 };
 
-Opened open_at(Case cs, double B)
+Opened open_at(Case cs, double B, const CollapseSettings& settings = {})
 {
   cs.geometry.outlet_width = B;
   HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, cs, "arching");
@@ -49,7 +49,7 @@ Opened open_at(Case cs, double B)
   test::fill(model, solver, cs);
   Opened o;
   o.arch = arch_over_outlet(model, cs);
-  o.collapse = collapse_outlet(model, solver, test::newton(cs), cs.geometry);
+  o.collapse = collapse_outlet(model, solver, test::newton(cs), cs.geometry, settings);
   return o;
 }
 } // namespace
@@ -254,10 +254,13 @@ TEST(Arching, AFailedFactorisationDuringTheGateReleaseDoesNotEndTheAnalysis)
   // its last iterate fails (MUMPS). Before LinearSolver reset its KSP after
   // a failed preconditioner, every later solve failed in 0 Newton
   // iterations, down to F_min, and F was "below 0.1". Now it is bracketed:
-  // F = 0.751.
+  // F = 0.751. (With the residual line search, on whose path the failed
+  // factorisation lies; the directional one does not meet it here.)
   Case cs = shallow_bin(250.0);
   cs.walls.friction_angle = 25.0;
-  const Opened o = open_at(cs, 0.23865951683748168);
+  CollapseSettings residual_line_search;
+  residual_line_search.line_search = LineSearch::residual;
+  const Opened o = open_at(cs, 0.23865951683748168, residual_line_search);
   bool factorisation_failed = false;
   for (const std::string& line : o.collapse.gate_release_log)
     factorisation_failed = factorisation_failed or line.find("PC failed") != std::string::npos;

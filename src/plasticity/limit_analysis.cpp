@@ -371,6 +371,11 @@ CollapseResult slope_factor_of_safety(int degree, int level, bool verbose, bool 
   LinearSolver solver = make_solver(comm);
   StepSettings s;
   s.verbose = verbose;
+  // The directional line search follows the energy's slope, which exists
+  // for associated flow only (measured with psi = 0: F 1.364 / 1.328 at
+  // levels 2 / 3 against 1.394 / 1.351 by residual backtracking,
+  // bench/results/plasticity_benchmarks.md).
+  s.line_search = line_search_for(associated);
   // Gravity on at F = 1 (four steps), then strength reduction from there.
   StepSettings sg = s;
   sg.max_iterations = 60;

@@ -378,8 +378,6 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
     ++rep.iterations;
     _du->scatter_fwd();
 
-    // Backtracking on ||R||: the first step that decreases it enough, else
-    // the best one tried.
     const std::vector<double> u0(u.array().begin(), u.array().end());
     auto step = [&](double alpha)
     {
@@ -389,20 +387,47 @@ StepReport PlasticProblem::solve(LinearSolver& solver, const StepSettings& setti
         ua[i] = u0[i] - alpha * du[i];
       return residual();
     };
-    double alpha = 1.0, best_alpha = 1.0, best = INFINITY, trial = NAN;
-    for (int k = 0; k <= settings.max_backtracks; ++k, alpha *= 0.5)
+    double best_alpha = NAN, best = NAN;
+    if (settings.line_search == LineSearch::directional)
     {
-      trial = step(alpha);
-      if (trial < best)
+      // g(alpha) = du . R(u0 - alpha du); _b holds R(u0), just solved for.
+      auto slope = [&]
       {
-        best = trial;
-        best_alpha = alpha;
-      }
-      if (trial < (1.0 - 1e-4 * alpha) * norm)
-        break;
+        double g = 0;
+        VecDot(_du_petsc, _b_petsc, &g);
+        return g;
+      };
+      const LineSearchStep ls = directional_line_search(
+          slope(),
+          [&](double alpha)
+          {
+            const double r = step(alpha);
+            return std::pair{r, std::isfinite(r) ? slope() : NAN};
+          },
+          settings.max_backtracks);
+      best_alpha = ls.alpha;
+      best = ls.norm;
     }
-    if (!(trial == best and alpha == best_alpha))
-      best = step(best_alpha);
+    if (!std::isfinite(best_alpha))
+    {
+      // Backtracking on ||R||: the first step that decreases it enough,
+      // else the best one tried.
+      double alpha = 1.0, trial = NAN;
+      best = INFINITY;
+      for (int k = 0; k <= settings.max_backtracks; ++k, alpha *= 0.5)
+      {
+        trial = step(alpha);
+        if (trial < best)
+        {
+          best = trial;
+          best_alpha = alpha;
+        }
+        if (trial < (1.0 - 1e-4 * alpha) * norm)
+          break;
+      }
+      if (!(trial == best and alpha == best_alpha))
+        best = step(best_alpha);
+    }
     norm = best;
     for (std::size_t p = 0; p < flips.size(); ++p)
       flips[p] += _points->plastic()[p] != plastic_prev[p];

@@ -57,7 +57,23 @@ struct StepSettings
   /// Tried on the slope (psi = 0): the elastic-tangent iteration does not
   /// contract for non-associated flow, so it is off by default.
   int chatter_flips = 0;
+  /// How a Newton step is damped (newton_solver.h): directional, so that
+  /// an iterate near a limit load may move along the soft mechanism
+  /// direction where ||R|| rises on the way (measured: the associated
+  /// limit-load benchmarks reach the same or higher converged load factors
+  /// in 30-70 % of the Newton iterations, docs/numerics.md). For
+  /// non-associated flow see line_search_for.
+  LineSearch line_search = LineSearch::directional;
 };
+
+/// The line search of a limit analysis: directional for associated flow
+/// (the residual is an energy's gradient, the tangent symmetric), residual
+/// backtracking for non-associated flow, where du . R is no energy's slope
+/// and the directional search found lower, less converged limits.
+inline LineSearch line_search_for(bool associated)
+{
+  return associated ? LineSearch::directional : LineSearch::residual;
+}
 
 struct StepReport
 {

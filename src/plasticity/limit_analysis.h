@@ -84,7 +84,7 @@ struct CollapseCriterion
   /// Re-test hi from the final lo (a small increment): a converged re-test
   /// means the bracket sat at a premature Newton failure, and the search
   /// continues upwards (at most this many times).
-  int confirmations = 3;
+  int confirmations = 6;
   /// Converged steps with p >= (1 - path_window) lo count for the
   /// confirmation by the converged path.
   double path_window = 0.05;

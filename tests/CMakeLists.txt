@@ -34,7 +34,8 @@ add_executable(hopper_tests
   test_plastic_filling.cpp
   test_wall_profile.cpp
   test_collapse.cpp
-  test_arching.cpp)
+  test_arching.cpp
+  test_line_search.cpp)
 target_link_libraries(hopper_tests PRIVATE hopper_core manufactured_forms GTest::gtest GTest::gmock)
 target_compile_definitions(hopper_tests PRIVATE HOPPER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

@@ -270,3 +270,30 @@ TEST(Arching, AFailedFactorisationDuringTheGateReleaseDoesNotEndTheAnalysis)
   EXPECT_GT(o.collapse.factor_of_safety(), 0.6);
   EXPECT_LT(o.collapse.factor_of_safety(), 0.9);
 }
+
+TEST(Arching, NearTheLimitNewtonReachesTheEquilibriaBacktrackingStoppedShortOf)
+{
+  // Case 1 with flow consolidation over the 80 mm outlet, P2 on the 40/10 mm
+  // mesh: residual backtracking stalled from F = 0.61 up (steps of 0.1-0.3 %
+  // failing with alpha = 1/64 at almost every iteration), F ">= 0.607" and
+  // not determined, where equilibria exist up to 0.744 (docs/numerics.md,
+  // "Newton near a limit load"). The directional line search, with a stalled
+  // step retried by the other one, reaches them and confirms the bracket.
+  Case cs = read_case(test::source("cases/case1_collapse.toml"));
+  cs.mesh.size_bulk = 0.04;
+  cs.mesh.size_outlet = 0.01;
+  cs.mesh.size_transition = 0.01;
+  HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, cs, "limit_newton");
+  LinearSolver solver(MPI_COMM_WORLD, "ln_", test::direct_solver_options());
+  HopperModel model(hm, cs);
+  test::fill(model, solver, cs);
+  PowderLaws laws(model, cs.material, cs.filling);
+  apply_flow_consolidation(model, laws, cs);
+  const CollapseAnalysis A = collapse_outlet(model, solver, test::newton(cs), cs.geometry);
+  EXPECT_TRUE(A.release_mechanism); // it collapses at F = 1
+  ASSERT_TRUE(A.determined()) << fmt::format("F_lo {}", A.F_lo);
+  EXPECT_EQ(A.search.unclassified, 0);
+  EXPECT_GE(A.F_lo, 0.72);  // 0.744 measured: beyond backtracking's 0.607
+  EXPECT_LE(A.F_hi, 0.80);  // Jenike's plateau k c1 ff = 0.73 (docs/model.md 15)
+  EXPECT_LE(A.search.steps, 20); // 9 measured
+}

@@ -102,6 +102,12 @@ add_test(NAME stability_subset
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/bench/stability.py --subset
           --hopper $<TARGET_FILE:hopper> --runs ${CMAKE_CURRENT_BINARY_DIR}/stability)
 
+# The orthotropic closure in one cell at fixed strain (docs/orthotropic_closure.md):
+# one fixed point, the Jacobian's eigenvalues {p, p w} as derived, the plain
+# iteration stable exactly where p |w| < 1.
+add_test(NAME closure_single_cell
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/closure_single_cell.py --check)
+
 # A real ParaView opens what a run writes (only if pvbatch is installed:
 # Debian's paraview + python3-paraview; it renders through GLX, so xvfb-run
 # gives it an X server when there is none).

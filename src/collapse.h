@@ -37,7 +37,8 @@ struct CollapseSettings
   /// psi = phi in the release and the search ([opening] flow_rule).
   bool associated = true;
   /// The Newton damping of the release and the search ([opening]
-  /// line_search).
+  /// line_search; its "auto" is plasticity::line_search_for(associated):
+  /// set both together).
   LineSearch line_search = LineSearch::directional;
   /// A step that stalls (Newton's iteration limit, no solver error) is
   /// tried again with the other line search before it is judged.

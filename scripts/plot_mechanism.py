@@ -64,7 +64,7 @@ def main(run_dir):
               else f"F {'>=' if first.get('lower_bound') else '='} {F:.3f}")
     rounds = collapse.get("rounds", {}).get("analysed", 1)
     what = (f"verdict: {verdict}; {F_text}" if rounds == 1 else
-            f"verdict: {verdict} after {rounds} rounds; first round {F_text}; "
+            f"verdict: {verdict} after {rounds} rounds; first round {F_text}\n"
             f"shown: the last round's mechanism, the fallen powder left out")
     fig.suptitle(f"{summary.get('title', '')}\n{what}", fontsize=10)
     fig.tight_layout()

@@ -4,18 +4,20 @@ r = Ey/Ex and the anisotropy slope p w = p (1 - nu/K) / (1 - nu^2 r) (plane
 stress), counted as stable (p |w| < 1), unstable, floored (s_h or s_v below
 the density floor's stress: no feedback) or in tension.
 
-    xvfb-run -a pvbatch scripts/closure_cells.py RUN_DIR [nu] [p] [s_floor]
+    xvfb-run -a pvbatch scripts/closure_cells.py RUN_DIR [MATERIAL_TOML]
 
 RUN_DIR is a `hopper run` of a plane-stress case with `closure =
-"orthotropic"` (its hopper.xdmf, last step). Defaults: the published flour,
-nu = 0.3, p = 0.0147 x 61.266, s_floor = exp((484.3 - 144.54) / 61.266).
-Runs under ParaView's Python (pvbatch), which reads the XDMF.
+"orthotropic"` (its hopper.xdmf, last step); MATERIAL_TOML its material
+file (default cases/materials/flour.toml), from which nu, p = B_E a_rho
+and the density floor's stress exp((rho0 - b) / a) are taken. Runs under
+ParaView's Python (pvbatch), which reads the XDMF.
 """
 import csv
 import math
 import os
 import sys
 import tempfile
+import tomllib
 
 from paraview.simple import SaveData, XDMFReader
 
@@ -35,10 +37,14 @@ def cell_columns(xdmf, grid, columns, out_dir):
 
 def main():
     run = sys.argv[1]
-    nu = float(sys.argv[2]) if len(sys.argv) > 2 else 0.3
-    p = float(sys.argv[3]) if len(sys.argv) > 3 else 0.0147 * 61.266
-    s_floor = (float(sys.argv[4]) if len(sys.argv) > 4
-               else math.exp((484.3 - 144.54) / 61.266))
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    material = (sys.argv[2] if len(sys.argv) > 2
+                else os.path.join(root, "cases", "materials", "flour.toml"))
+    with open(material, "rb") as f:
+        m = tomllib.load(f)
+    nu = m["elasticity"]["nu"]
+    p = m["modulus"]["b"] * m["density"]["a"]
+    s_floor = math.exp((m["density"]["rho0"] - m["density"]["b"]) / m["density"]["a"])
     xdmf = os.path.join(run, "hopper.xdmf")
     with tempfile.TemporaryDirectory() as tmp:
         (Ex,) = cell_columns(xdmf, "Ex", ["Ex"], tmp)

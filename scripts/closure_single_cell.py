@@ -60,8 +60,9 @@ def closure_map(laws, ex, ey, plane_strain):
 
 
 def share_w(laws, r, q, plane_strain):
-    """w = d ln(s_v / s_h) / d ln r - ... the derivation's closed form: the
-    share of sigma_xx from eps_xx (the anisotropy mode's slope is p w)."""
+    """The derivation's closed form of w = d ln(s_v / s_h) / d ln r at fixed
+    strain, the share of sigma_xx that comes from eps_xx (the anisotropy
+    mode's slope is p w)."""
     nu = laws.nu
     if not plane_strain:
         return q / (q + nu * r)
@@ -133,8 +134,8 @@ def main():
         name = "plane strain" if plane_strain else "plane stress"
         for q in (0.5, 0.25, 0.0, -0.2, -0.4, -0.5, -0.6, -0.65, -0.7, -0.75, -0.8, -1.0):
             T = closure_map(laws, q * ey, ey, plane_strain)
-            # The fixed point by Newton on the anisotropy (bisection-safe):
-            # first the scale at isotropy, then the zero of G(t) - t.
+            # The fixed point: a first scale at isotropy, then the zeros of
+            # G(t) - t counted on a grid (uniqueness), then polished below.
             x = math.log(5e6)
             for _ in range(200):
                 x = 0.5 * (x + sum(T(x, x)) / 2)

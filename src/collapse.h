@@ -7,9 +7,10 @@
 // exists (src/plasticity/limit_analysis.h: the criterion and the bisection).
 // F >= 1: what is over the outlet stands; F < 1: it collapses.
 //
-// Not built yet (docs/known_limits.md): tearing (cells at the tension
-// cut-off on the cavity surface detaching) and rat-holing (the channel
-// emptied and the remainder analysed again).
+// The rounds after a collapse (what moved falls out, the rest is analysed
+// again: rat-holing, arching over a cavity) are collapse_in_rounds. Not
+// built yet (docs/known_limits.md): tearing (cells at the tension cut-off
+// on the cavity surface detaching without a mechanism).
 #pragma once
 
 #include "case_config.h"

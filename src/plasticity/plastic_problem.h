@@ -60,8 +60,8 @@ struct StepSettings
   /// How a Newton step is damped (newton_solver.h): directional, so that
   /// an iterate near a limit load may move along the soft mechanism
   /// direction where ||R|| rises on the way (measured: the associated
-  /// limit-load benchmarks reach the same or higher converged load factors
-  /// in 30-70 % of the Newton iterations, docs/numerics.md). For
+  /// limit-load benchmarks reach the same or higher converged load factors,
+  /// the searches in 40-71 % of the Newton iterations, docs/numerics.md). For
   /// non-associated flow see line_search_for.
   LineSearch line_search = LineSearch::directional;
 };

@@ -2,7 +2,12 @@
 orthotropic closure (docs/orthotropic_closure.md): per cell K = s_h/s_v,
 r = Ey/Ex and the anisotropy slope p w = p (1 - nu/K) / (1 - nu^2 r) (plane
 stress), counted as stable (p |w| < 1), unstable, floored (s_h or s_v below
-the density floor's stress: no feedback) or in tension.
+the density floor's stress: no feedback) or in tension; and the body-level
+tangent D = d sigma / d eps of each cell (scripts/closure_tangent.py):
+the cells where sym(D) is indefinite (Hill's condition fails) and where D
+has an eigenvalue that is complex or not positive. The tangent count also
+runs on an isotropic or plane-strain run (closure and formulation from its
+summary.json), for comparison.
 
     xvfb-run -a pvbatch scripts/closure_cells.py RUN_DIR [MATERIAL_TOML]
 
@@ -13,11 +18,16 @@ and the density floor's stress exp((rho0 - b) / a) are taken. Runs under
 ParaView's Python (pvbatch), which reads the XDMF.
 """
 import csv
+import json
 import math
 import os
 import sys
 import tempfile
 import tomllib
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import numpy as np  # noqa: E402
+import closure_tangent as ct  # noqa: E402
 
 from paraview.simple import SaveData, XDMFReader
 
@@ -49,25 +59,53 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         (Ex,) = cell_columns(xdmf, "Ex", ["Ex"], tmp)
         (Ey,) = cell_columns(xdmf, "Ey", ["Ey"], tmp)
-        sxx, syy = cell_columns(xdmf, "stress", ["stress:0", "stress:4"], tmp)
+        sxx, syy, txy = cell_columns(xdmf, "stress", ["stress:0", "stress:4", "stress:1"], tmp)
+    with open(os.path.join(run, "summary.json")) as f:
+        summary = json.load(f)
+    closure = summary["filling"]["closure"]
+    plane_strain = summary["formulation"] == "plane_strain"
+    ln_clamp = math.log(summary["filling"].get("max_anisotropy", math.inf))
+    laws = ct.Laws(m)
     counts = {"stable": 0, "unstable": 0, "floored": 0, "tension": 0}
-    slopes = []
-    for ex, ey, a, b in zip(Ex, Ey, sxx, syy):
+    not_positive = dict.fromkeys(counts, 0)  # D not positive, by category
+    tangent_counts = {"sym(D) indefinite": 0, "D not positive": 0, "clamped": 0}
+    slopes, hill = [], []
+    for ex, ey, a, b, t in zip(Ex, Ey, sxx, syy, txy):
         s_h, s_v = -a, -b
         if s_h <= 0 or s_v <= 0:
-            counts["tension"] += 1
+            kind = "tension"
         elif min(s_h, s_v) < s_floor:
-            counts["floored"] += 1
+            kind = "floored"
         else:
             pw = p * (1 - nu * s_v / s_h) / (1 - nu * nu * ey / ex)
             slopes.append(pw)
-            counts["stable" if abs(pw) < 1 else "unstable"] += 1
+            kind = "stable" if abs(pw) < 1 else "unstable"
+        counts[kind] += 1
+        # The consistent tangent of the cell's law at its state.
+        sigma = np.array([a, b, t])
+        eps = np.linalg.solve(ct.stiffness(ex, ey, nu, plane_strain), sigma)
+        clamped = closure == "orthotropic" and abs(math.log(ey / ex)) > ln_clamp - 1e-6
+        tangent_counts["clamped"] += clamped
+        D, _ = ct.tangent(laws, eps, ex, ey, closure, plane_strain, clamped)
+        hill.append(ct.monotonicity(D))
+        tangent_counts["sym(D) indefinite"] += hill[-1] < 0
+        ev = np.linalg.eigvals(D)
+        positive = (np.all(np.abs(ev.imag) <= 1e-9 * np.max(np.abs(ev))) and np.all(ev.real > 0))
+        tangent_counts["D not positive"] += not positive
+        not_positive[kind] += not positive
     n = len(Ex)
     print(f"{n} cells: " + ", ".join(f"{k} {v} ({100 * v / n:.1f} %)" for k, v in counts.items()))
     slopes.sort()
     q = lambda f: slopes[int(f * (len(slopes) - 1))]
     print("p w quantiles (0, 1, 50, 99, 100 %): "
           + ", ".join(f"{q(f):+.3f}" for f in (0, 0.01, 0.5, 0.99, 1)))
+    print(f"tangent ({closure}, {'plane strain' if plane_strain else 'plane stress'}): "
+          + ", ".join(f"{k} {v} ({100 * v / n:.1f} %)" for k, v in tangent_counts.items()))
+    print("D not positive, by the single-cell category: "
+          + ", ".join(f"{k} {v}" for k, v in not_positive.items()))
+    hill.sort()
+    print("lambda_min/lambda_max of sym(D), quantiles (0, 1, 50, 99, 100 %): "
+          + ", ".join(f"{hill[int(f * (n - 1))]:+.3f}" for f in (0, 0.01, 0.5, 0.99, 1)))
     ratios = sorted(ey / ex for ex, ey in zip(Ex, Ey))
     print(f"Ey/Ex median {ratios[n // 2]:.3f} (5 %: {ratios[n // 20]:.3f}, "
           f"95 %: {ratios[19 * n // 20]:.3f})")

@@ -169,7 +169,8 @@ Case read_case(const std::filesystem::path& file)
       = f.choice("update", "fixed_point", {"fixed_point", "lagged"}) == "lagged";
   c.filling.tolerance = f.number("tolerance", 1e-2, Range::open(0.0, 1.0));
   c.filling.max_iterations = f.integer("max_iterations", 30, 1, 1000);
-  c.filling.aitken = f.choice("acceleration", "aitken", {"aitken", "none"}) == "aitken";
+  c.filling.acceleration = f.choice("acceleration", "aitken", {"aitken", "anderson", "none"});
+  c.filling.anderson_depth = f.integer("anderson_depth", 5, 1, 50);
   c.filling.orthotropic
       = f.choice("closure", "isotropic", {"isotropic", "orthotropic"}) == "orthotropic";
   c.filling.max_anisotropy = f.number("max_anisotropy", 5.0, Range{1.0, 1e6, false, false});

@@ -111,7 +111,11 @@ struct FillingSettings
   bool lagged;               // the source's scheme: properties lag one step
   double tolerance;          // fixed point: max |change of ln E, ln rho|
   int max_iterations;        // fixed-point iterations per layer
-  bool aitken;               // Aitken acceleration of the fixed point
+  /// Acceleration of the fixed point: "none", "aitken" (one relaxation
+  /// factor for all cells, Irons-Tuck) or "anderson" (multi-secant over the
+  /// last anderson_depth iterates, cell by cell in effect: docs/numerics.md).
+  std::string acceleration = "aitken";
+  int anderson_depth = 5;
   bool orthotropic;          // Ex = E(s_h), Ey = E(s_v); else Ex = Ey = E(s)
   double max_anisotropy;     // clamp of Ey/Ex (and Ex/Ey)
   int output_every;          // XDMF every n-th layer (the last always)

@@ -13,7 +13,7 @@ namespace df = dolfinx::fem;
 
 PowderLaws::PowderLaws(HopperModel& model, const Material& m,
                        const FillingSettings& f)
-    : _model(model)
+    : _model(model), _depth(f.anderson_depth)
 {
   auto Q = model.cell_space();
   auto field = [&]() { return std::make_shared<df::Function<T>>(Q); };
@@ -46,9 +46,97 @@ void PowderLaws::restart()
   _r_prev.clear();
   _have_previous = false;
   _omega = 1.0;
+  _x_prev.clear();
+  _dx.clear();
+  _dr.clear();
 }
 
-PropertyUpdate PowderLaws::update_properties(bool accelerate, double tolerance)
+std::vector<double> PowderLaws::anderson_step(const std::vector<double>& x,
+                                              const std::vector<double>& r)
+{
+  // Anderson (1965) mixing, type II with unit mixing (Walker & Ni 2011):
+  // gamma = argmin |r - dR gamma|, x_{k+1} = x + r - (dX + dR) gamma. On the
+  // linearised map it is GMRES: the few cells whose plain iteration diverges
+  // (docs/orthotropic_closure.md) span few directions, which it captures.
+  if (_have_previous)
+  {
+    std::vector<double> dx(x.size()), dr(x.size());
+    for (std::size_t i = 0; i < x.size(); ++i)
+    {
+      dx[i] = x[i] - _x_prev[i];
+      dr[i] = r[i] - _r_prev[i];
+    }
+    _dx.push_back(std::move(dx));
+    _dr.push_back(std::move(dr));
+    if (static_cast<int>(_dx.size()) > _depth)
+    {
+      _dx.erase(_dx.begin());
+      _dr.erase(_dr.begin());
+    }
+  }
+  _x_prev = x;
+  const std::size_t m = _dr.size();
+  std::vector<double> step = r;
+  if (m == 0)
+    return step;
+
+  // Normal equations of the small least-squares problem (global dot products).
+  std::vector<double> a(m * m + m, 0.0); // G (m x m), then b
+  for (std::size_t i = 0; i < m; ++i)
+  {
+    for (std::size_t j = 0; j <= i; ++j)
+      for (std::size_t k = 0; k < r.size(); ++k)
+        a[i * m + j] += _dr[i][k] * _dr[j][k];
+    for (std::size_t k = 0; k < r.size(); ++k)
+      a[m * m + i] += _dr[i][k] * r[k];
+  }
+  MPI_Allreduce(MPI_IN_PLACE, a.data(), static_cast<int>(a.size()), MPI_DOUBLE, MPI_SUM,
+                _model.mesh()->comm());
+  double diag = 0;
+  for (std::size_t i = 0; i < m; ++i)
+  {
+    for (std::size_t j = 0; j < i; ++j)
+      a[j * m + i] = a[i * m + j];
+    diag = std::max(diag, a[i * m + i]);
+  }
+  // Tikhonov regularisation: nearly parallel differences do not blow gamma up.
+  for (std::size_t i = 0; i < m; ++i)
+    a[i * m + i] += 1e-10 * diag;
+  // Gaussian elimination with partial pivoting (m <= 50).
+  std::vector<double> gamma(a.begin() + m * m, a.end());
+  for (std::size_t c = 0; c < m; ++c)
+  {
+    std::size_t p = c;
+    for (std::size_t i = c + 1; i < m; ++i)
+      if (std::abs(a[i * m + c]) > std::abs(a[p * m + c]))
+        p = i;
+    if (a[p * m + c] == 0)
+      return step; // no information in the history: the plain step
+    for (std::size_t j = 0; j < m; ++j)
+      std::swap(a[c * m + j], a[p * m + j]);
+    std::swap(gamma[c], gamma[p]);
+    for (std::size_t i = c + 1; i < m; ++i)
+    {
+      const double l = a[i * m + c] / a[c * m + c];
+      for (std::size_t j = c; j < m; ++j)
+        a[i * m + j] -= l * a[c * m + j];
+      gamma[i] -= l * gamma[c];
+    }
+  }
+  for (std::size_t c = m; c-- > 0;)
+  {
+    for (std::size_t j = c + 1; j < m; ++j)
+      gamma[c] -= a[c * m + j] * gamma[j];
+    gamma[c] /= a[c * m + c];
+  }
+  for (std::size_t j = 0; j < m; ++j)
+    for (std::size_t k = 0; k < step.size(); ++k)
+      step[k] -= gamma[j] * (_dx[j][k] + _dr[j][k]);
+  return step;
+}
+
+PropertyUpdate PowderLaws::update_properties(const std::string& acceleration,
+                                             double tolerance)
 {
   dolfinx::common::Timer timer("hopper: property update");
   const auto& cells = _model.powder_cells();
@@ -62,8 +150,9 @@ PropertyUpdate PowderLaws::update_properties(bool accelerate, double tolerance)
   const std::array<std::shared_ptr<df::Function<T>>, 3> current
       = {_model.material()._rho, _model.material()._Ex, _model.material()._Ey};
   const std::array<std::shared_ptr<df::Function<T>>, 3> target = {_rho_t, _Ex_t, _Ey_t};
-  std::vector<double> r;
+  std::vector<double> r, x;
   r.reserve(3 * cells.size());
+  x.reserve(3 * cells.size());
   double change = 0, clamped = 0;
   std::int64_t non_finite = 0, unconverged = 0;
   for (std::int32_t cell : cells)
@@ -74,6 +163,7 @@ PropertyUpdate PowderLaws::update_properties(bool accelerate, double tolerance)
     for (int k = 0; k < 3; ++k)
     {
       r.push_back(std::log(target[k]->x()->array()[d] / current[k]->x()->array()[d]));
+      x.push_back(std::log(current[k]->x()->array()[d]));
       finite = finite and std::isfinite(r.back());
       cell_change = std::max(cell_change, std::abs(r.back()));
     }
@@ -91,10 +181,27 @@ PropertyUpdate PowderLaws::update_properties(bool accelerate, double tolerance)
   if (non_finite > 0)
     return {change, 1.0, static_cast<std::int64_t>(clamped), non_finite, unconverged};
 
+  if (acceleration == "anderson" and change > tolerance)
+  {
+    const std::vector<double> step = anderson_step(x, r);
+    _r_prev = r;
+    _have_previous = true;
+    std::size_t i = 0;
+    for (std::int32_t cell : cells)
+    {
+      const std::int32_t d = dofmap->cell_dofs(cell)[0];
+      for (int k = 0; k < 3; ++k, ++i)
+        current[k]->x()->mutable_array()[d] *= std::exp(step[i]);
+    }
+    for (auto& f : current)
+      f->x()->scatter_fwd();
+    return {change, 1.0, static_cast<std::int64_t>(clamped), 0, unconverged};
+  }
+
   // Aitken (Irons-Tuck): omega_k = -omega_{k-1} r_{k-1}.(r_k - r_{k-1}) / |r_k - r_{k-1}|^2
   double omega = 1.0;
   // (_have_previous, not the local sizes: a rank may hold no active cell.)
-  if (accelerate and change > tolerance and _have_previous)
+  if (acceleration == "aitken" and change > tolerance and _have_previous)
   {
     double num = 0, den = 0;
     for (std::size_t i = 0; i < r.size(); ++i)

@@ -3,7 +3,8 @@
 // (forms/material_laws.py), and its stress history (s1_hist, cohesion) is
 // kept. The laws are a fixed point E = Phi(E): solved here by relaxed
 // iteration in log space, with Aitken's acceleration (the plain iteration
-// contracts slowly because E ~ s^0.9, docs/numerics.md).
+// contracts slowly because E ~ s^0.9) or Anderson's (the orthotropic
+// closure has cells where the plain iteration diverges; docs/numerics.md).
 #pragma once
 
 #include "case_config.h"
@@ -30,10 +31,11 @@ public:
              const FillingSettings& settings);
 
   /// Evaluate the laws from the model's current stress on the active cells
-  /// and move rho, Ex, Ey towards them: fully (relaxation 1) if `accelerate`
-  /// is false or the change is within `tolerance`, else by Aitken's factor.
-  PropertyUpdate update_properties(bool accelerate, double tolerance);
-  /// Forget the Aitken history (the active set changed).
+  /// and move rho, Ex, Ey towards them: fully if `acceleration` is "none" or
+  /// the change is within `tolerance`, else by Aitken's factor ("aitken") or
+  /// to Anderson's extrapolation from the last iterates ("anderson").
+  PropertyUpdate update_properties(const std::string& acceleration, double tolerance);
+  /// Forget the acceleration's history (the active set changed).
   void restart();
   /// s1_hist = max(s1_hist, s1) and the cohesion, on the active cells.
   void update_history();
@@ -55,6 +57,14 @@ private:
   std::vector<double> _r_prev;                    // previous residual (Aitken)
   bool _have_previous = false;
   double _omega = 1.0;
+  // Anderson: differences of the iterates and of the residuals (ln rho, ln Ex,
+  // ln Ey per owned active cell), newest last, at most _depth of them.
+  int _depth;
+  std::vector<double> _x_prev;
+  std::vector<std::vector<double>> _dx, _dr;
+  /// The step x_{k+1} - x_k of Anderson's mixing for the residual r = G(x) - x
+  /// at x (both in log space, this rank's part); updates the history.
+  std::vector<double> anderson_step(const std::vector<double>& x, const std::vector<double>& r);
 };
 
 } // namespace hopper

@@ -141,6 +141,8 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
             {"filling", {{"layers", c.filling.layers},
                          {"update", c.filling.lagged ? "lagged" : "fixed_point"},
                          {"closure", c.filling.orthotropic ? "orthotropic" : "isotropic"},
+                         {"max_anisotropy", c.filling.max_anisotropy},
+                         {"acceleration", c.filling.lagged ? "none" : c.filling.acceleration},
                          {"tolerance", c.filling.tolerance}}},
             {"complete", failure == nullptr},
             {"analytic", analytic_json(r.analytic)}};

@@ -107,6 +107,10 @@ add_test(NAME stability_subset
 # iteration stable exactly where p |w| < 1.
 add_test(NAME closure_single_cell
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/closure_single_cell.py --check)
+# ... and its consistent tangent D = d sigma / d eps (both closures): the
+# closed form against finite differences of the locally solved law.
+add_test(NAME closure_tangent
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/closure_tangent.py --check)
 
 # A real ParaView opens what a run writes (only if pvbatch is installed:
 # Debian's paraview + python3-paraview; it renders through GLX, so xvfb-run

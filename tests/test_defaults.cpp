@@ -45,7 +45,8 @@ TEST(Defaults, ACaseWithoutOptionalTablesRunsAsCase1)
   EXPECT_EQ(a.lagged, b.lagged);
   EXPECT_EQ(a.tolerance, b.tolerance);
   EXPECT_EQ(a.max_iterations, b.max_iterations);
-  EXPECT_EQ(a.aitken, b.aitken);
+  EXPECT_EQ(a.acceleration, b.acceleration);
+  EXPECT_EQ(a.anderson_depth, b.anderson_depth);
   EXPECT_EQ(a.orthotropic, b.orthotropic);
   EXPECT_EQ(a.max_anisotropy, b.max_anisotropy);
   EXPECT_EQ(a.output_every, b.output_every);

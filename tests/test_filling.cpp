@@ -95,7 +95,7 @@ TEST(Filling, FixedPointSatisfiesTheLawsAndLaggedDiffers)
   ASSERT_TRUE(f.model->solve(solver, {1e-10, 50}).converged);
   f.model->update_stress();
   PowderLaws laws(*f.model, c.material, c.filling);
-  const PropertyUpdate u = laws.update_properties(false, c.filling.tolerance);
+  const PropertyUpdate u = laws.update_properties("none", c.filling.tolerance);
   EXPECT_LE(u.change, c.filling.tolerance);
   EXPECT_EQ(u.unconverged, 0);
   // Densities really compacted (far beyond rho0 at the bottom).
@@ -146,7 +146,7 @@ TEST(Filling, NaNInStressOrPropertiesIsDetected)
   const double rho_before = f.model->material().rho()->x()->array()[1];
   const double E_before = f.model->material().value(f.model->material().Ex(), 0);
   f.model->material().set_cell(0, std::nan(""), E_before);
-  const PropertyUpdate u = laws.update_properties(true, c.filling.tolerance);
+  const PropertyUpdate u = laws.update_properties("aitken", c.filling.tolerance);
   int ranks = 1;
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   EXPECT_EQ(u.non_finite, ranks) << "a NaN property must be counted (one per rank)";
@@ -189,4 +189,43 @@ TEST(Filling, HighFrictionConvergesByContinuation)
   const Filled f = fill(c);
   for (const LayerRecord& r : f.records)
     EXPECT_LT(r.reactions.vertical_imbalance(), 1e-6) << "layer " << r.layer;
+}
+
+// The stress-induced orthotropic closure (issue 14): with the clamp at 10 its
+// plain iteration has divergent cells (docs/orthotropic_closure.md) and
+// Aitken's single factor does not converge it; Anderson's multi-secant does,
+// from fresh powder. Converged means the laws hold in every cell to the
+// tolerance. (From other starting guesses it does not always converge, and
+// converged states differ by up to 11 % in a cell's Ey: the closure is not
+// well posed in its half-floored cells; docs/orthotropic_closure.md.)
+TEST(Filling, AndersonConvergesTheOrthotropicClosureWhereAitkenDoesNot)
+{
+  auto orthotropic_case = [](const std::string& acceleration)
+  {
+    Case c = filling_case(1, false);
+    c.filling.orthotropic = true;
+    c.filling.max_anisotropy = 10;
+    c.filling.tolerance = 1e-2;
+    c.filling.max_iterations = 200;
+    c.filling.acceleration = acceleration;
+    return c;
+  };
+  const Filled aitken = fill(orthotropic_case("aitken"));
+  EXPECT_FALSE(aitken.records.back().fixed_point_converged)
+      << "if Aitken converges here now, the test no longer shows what Anderson adds";
+
+  const Case c = orthotropic_case("anderson");
+  Filled f = fill(c);
+  const LayerRecord& r = f.records.back();
+  ASSERT_TRUE(r.fixed_point_converged) << r.unconverged_cells << " cells still changing";
+  EXPECT_GT(r.clamped_cells, 0) << "the clamp acts in a few cells (the transition corner)";
+
+  // The laws on the converged state's stress: within the tolerance in every cell.
+  LinearSolver solver(MPI_COMM_WORLD, "fill_", test::direct_solver_options());
+  ASSERT_TRUE(f.model->solve(solver, test::newton(c)).converged);
+  f.model->update_stress();
+  PowderLaws laws(*f.model, c.material, c.filling);
+  const PropertyUpdate u = laws.update_properties("none", c.filling.tolerance);
+  EXPECT_LE(u.change, c.filling.tolerance);
+  EXPECT_EQ(u.unconverged, 0);
 }

@@ -148,6 +148,23 @@ TEST(ParallelFilling, DistributedFillingMatchesSerial)
   expect_same_filling(c, "parallel_filling");
 }
 
+TEST(ParallelFilling, DistributedAndersonOrthotropicFillingMatchesSerial)
+{
+  // Anderson's least-squares problem is assembled from dot products over the
+  // ranks' cells: the same iterates on 1 and 2 ranks (issue 14), at the
+  // default clamp. (At max_anisotropy 10 they are not: 120 iterations
+  // serial, not converged in 200 on 2 ranks; the round-off of the sums
+  // decides, docs/orthotropic_closure.md.)
+  REQUIRE_RANKS(2);
+  Case c = test::coarse_case1();
+  c.filling.layers = 1;
+  c.filling.orthotropic = true;
+  c.filling.max_anisotropy = 5;
+  c.filling.max_iterations = 200;
+  c.filling.acceleration = "anderson";
+  expect_same_filling(c, "parallel_anderson");
+}
+
 TEST(ParallelFilling, DistributedPlasticFillingMatchesSerial)
 {
   // The elastoplastic fill (material points per rank, their coefficients on

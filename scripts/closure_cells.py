@@ -86,7 +86,7 @@ def main():
         eps = np.linalg.solve(ct.stiffness(ex, ey, nu, plane_strain), sigma)
         clamped = closure == "orthotropic" and abs(math.log(ey / ex)) > ln_clamp - 1e-6
         tangent_counts["clamped"] += clamped
-        D, _ = ct.tangent(laws, eps, ex, ey, closure, plane_strain, clamped)
+        D, _ = ct.tangent(laws, eps, ex, ey, closure, plane_strain, clamped, math.exp(ln_clamp))
         hill.append(ct.monotonicity(D))
         tangent_counts["sym(D) indefinite"] += hill[-1] < 0
         ev = np.linalg.eigvals(D)

@@ -22,8 +22,16 @@ s_v, with or without the clamp acting), checks it against finite
 differences of the locally solved law, and tabulates the smallest
 eigenvalue of sym(D) (relative to the largest) over the strain ratio and
 the shear. --check exits non-zero if the closed form and the finite
-differences differ by more than 1e-5 (relative) or the homogeneity
-D eps = sigma / (1 - p) fails on the unfloored branch (a ctest).
+differences differ by more than 1e-5 (relative), if the homogeneity
+D eps = sigma / (1 - p) fails on the unfloored branch, or if D is positive
+(real positive eigenvalues) anywhere but where the derivation says it is
+not: the published orthotropic closure's cells floored in one direction
+with p / (1 - nu^2 Ey/Ex) > 1 (a ctest).
+
+Closures: "isotropic" (E of the mean stress), "orthotropic" (the published
+Ex = E(s_h), Ey = E(s_v)) and "stress_ratio" (the well-posed replacement of
+issue 14: sqrt(Ex Ey) = E of the mean stress, Ey/Ex = R^tanh(p ln(s_v/s_h)
+/ ln R), forms/material_laws.py).
 
 The functions are also used by closure_cells.py on a run's cells.
 """
@@ -108,6 +116,10 @@ def closure_moduli(laws, sigma, closure, max_anisotropy=math.inf):
     if closure == "isotropic":
         E = laws.modulus(0.5 * (s_h + s_v))
         return E, E, False
+    if closure == "stress_ratio":
+        E = laws.modulus(0.5 * (s_h + s_v))
+        t = ratio_anisotropy(laws, s_h, s_v, max_anisotropy)[0]
+        return E * math.exp(-t / 2), E * math.exp(t / 2), False
     Ex, Ey = laws.modulus(s_h), laws.modulus(s_v)
     R = max_anisotropy
     if Ey / Ex > R or Ey / Ex < 1 / R:
@@ -117,7 +129,23 @@ def closure_moduli(laws, sigma, closure, max_anisotropy=math.inf):
     return Ex, Ey, False
 
 
-def tangent(laws, eps, Ex, Ey, closure, plane_strain, clamped=False):
+def ratio_anisotropy(laws, s_h, s_v, max_anisotropy):
+    """The stress-ratio closure's t = ln(Ey/Ex) = ln R tanh(p ln(s_v/s_h) / ln R)
+    (forms/material_laws.py) and S = dt / d ln(s_v/s_h): the published
+    closure's t = p ln(s_v/s_h) on its unfloored branch, saturated smoothly
+    at the bound R. A direction in tension saturates it."""
+    L = math.log(max_anisotropy)
+    if s_h > 0 and s_v > 0:
+        z = laws.p * math.log(s_v / s_h) / L
+        return L * math.tanh(z), laws.p / math.cosh(z) ** 2
+    if s_v > 0:
+        return L, 0.0
+    if s_h > 0:
+        return -L, 0.0
+    return 0.0, 0.0
+
+
+def tangent(laws, eps, Ex, Ey, closure, plane_strain, clamped=False, max_anisotropy=math.inf):
     """D = (I + A)^-1 C at the converged state (Ex, Ey) of strain eps (the
     closed form of the module docstring)."""
     nu = laws.nu
@@ -126,10 +154,14 @@ def tangent(laws, eps, Ex, Ey, closure, plane_strain, clamped=False):
     s_h, s_v = -sigma[0], -sigma[1]
     Cx, Cy = dC_dlnE(Ex, Ey, nu, plane_strain)
     # d ln Ex, d ln Ey as rows acting on d sigma: d ln E_i = -(p_i / s_i) d sigma_ii.
-    if closure == "isotropic":
+    if closure in ("isotropic", "stress_ratio"):
         s = 0.5 * (s_h + s_v)
         row = -laws.slope(s) / (2 * s) * np.array([1.0, 1.0, 0.0]) if s > 0 else np.zeros(3)
         dlnEx = dlnEy = row
+        if closure == "stress_ratio":  # dt = S (d ln s_v - d ln s_h)
+            S = ratio_anisotropy(laws, s_h, s_v, max_anisotropy)[1]
+            dt = S * np.array([1.0 / s_h, -1.0 / s_v, 0.0]) if S > 0 else np.zeros(3)
+            dlnEx, dlnEy = row - dt / 2, row + dt / 2
     else:
         rh = -laws.slope(s_h) / s_h * np.array([1.0, 0, 0]) if s_h > 0 else np.zeros(3)
         rv = -laws.slope(s_v) / s_v * np.array([0, 1.0, 0]) if s_v > 0 else np.zeros(3)
@@ -184,20 +216,25 @@ def main():
         laws = Laws(tomllib.load(f))
     failures = []
     s_v = 1e4  # Pa: a converged state is built from its stress (the laws are explicit in it)
-    print("| closure | formulation | K = s_h/s_v | tau/s_v | Ey/Ex | lambda_min/lambda_max of sym(D) | eigenvalues of D real, > 0 | FD error |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| closure | formulation | s_v (Pa) | K = s_h/s_v | tau/s_v | Ey/Ex | lambda_min/lambda_max of sym(D) | eigenvalues of D real, > 0 | FD error |")
+    print("|---|---|---|---|---|---|---|---|---|")
     rows = []
-    for closure in ("isotropic", "orthotropic"):
+    for closure in ("isotropic", "orthotropic", "stress_ratio"):
         for plane_strain in (False, True):
             name = "plane strain" if plane_strain else "plane stress"
-            for K in (1.0, 0.6, 0.4, 0.3, 0.2, 0.1):
+            # The stress-ratio closure's bound: below the plane-strain law's
+            # positive-definiteness limit 3.9 there.
+            R = (3.5 if plane_strain else 5.0) if closure == "stress_ratio" else math.inf
+            # The last two are floored in one direction: s_h = 200 Pa or
+            # 100 Pa, below the density floor's stress (256 Pa).
+            for sv, K in [(s_v, K) for K in (1.0, 0.6, 0.4, 0.3, 0.2, 0.1)] + [(1e3, 0.2), (s_v, 0.01)]:
                 for g in (0.0, 0.1, 0.3):
-                    sigma = np.array([-K * s_v, -s_v, g * s_v])
-                    Ex, Ey, cl = closure_moduli(laws, sigma, closure)
+                    sigma = np.array([-K * sv, -sv, g * sv])
+                    Ex, Ey, cl = closure_moduli(laws, sigma, closure, R)
                     if plane_strain and laws.nu ** 2 * Ey / Ex >= (1 - laws.nu) / 2:
                         continue  # beyond the plane-strain law's positive definiteness
                     eps = np.linalg.solve(stiffness(Ex, Ey, laws.nu, plane_strain), sigma)
-                    D, _ = tangent(laws, eps, Ex, Ey, closure, plane_strain, cl)
+                    D, _ = tangent(laws, eps, Ex, Ey, closure, plane_strain, cl, R)
                     # Finite differences of the law solved locally at eps +- h.
                     Dfd = np.empty((3, 3))
                     for j in range(3):
@@ -206,13 +243,13 @@ def main():
                         sp = []
                         for sgn in (1, -1):
                             e = eps + sgn * h
-                            Exh, Eyh, _ = solve_closure(laws, e, closure, plane_strain,
+                            Exh, Eyh, _ = solve_closure(laws, e, closure, plane_strain, R,
                                                         x0=(math.log(Ex), math.log(Ey)))
                             sp.append(stiffness(Exh, Eyh, laws.nu, plane_strain) @ e)
                         Dfd[:, j] = (sp[0] - sp[1]) / (2 * h[j])
                     err = np.max(np.abs(D - Dfd)) / np.max(np.abs(D))
                     if err > 1e-5:
-                        failures.append(f"{closure}, {name}, K {K}, tau {g}: FD error {err:.1e}")
+                        failures.append(f"{closure}, {name}, s_v {sv}, K {K}, tau {g}: FD error {err:.1e}")
                     # Homogeneity on the unfloored branch: D eps = sigma / (1 - p).
                     if all(laws.slope(s) > 0 for s in (-sigma[0], -sigma[1])):
                         hom = np.max(np.abs(D @ eps - sigma / (1 - laws.p))) / np.max(np.abs(sigma))
@@ -222,7 +259,20 @@ def main():
                     ev = np.linalg.eigvals(D)
                     positive = bool(np.all(np.abs(ev.imag) < 1e-9 * np.max(np.abs(ev)))
                                     and np.all(ev.real > 0))
-                    print(f"| {closure} | {name} | {K:.1f} | {g:.1f} | {Ey / Ex:.2f} | "
+                    # The derivation: only the published orthotropic closure,
+                    # and only where one direction is floored (loop gain
+                    # p / (1 - nu^2 r) > 1), has a tangent that is not positive.
+                    floored_one = min(-sigma[0], -sigma[1]) < math.exp((laws.rho0 - laws.b) / laws.a)
+                    # The gain p d ln s_v / d ln Ey at fixed strain (plane
+                    # stress: p / (1 - nu^2 r)); below 0 the law itself is lost.
+                    gain = laws.p * (dC_dlnE(Ex, Ey, laws.nu, plane_strain)[1] @ eps)[1] / sigma[1]
+                    expect = not (closure == "orthotropic" and floored_one
+                                  and (gain > 1 or gain < 0))
+                    if positive != expect:
+                        failures.append(f"{closure}, {name}, s_v {sv}, K {K}, tau {g}: D "
+                                        f"{'positive' if positive else 'not positive'}, "
+                                        f"the derivation says {'positive' if expect else 'not'}")
+                    print(f"| {closure} | {name} | {sv:.0f} | {K:.2f} | {g:.1f} | {Ey / Ex:.2f} | "
                           f"{monotonicity(D):+.3f} | {'yes' if positive else 'no'} | {err:.1e} |")
     for f in failures:
         print("FAILED:", f)

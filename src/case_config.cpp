@@ -171,8 +171,8 @@ Case read_case(const std::filesystem::path& file)
   c.filling.max_iterations = f.integer("max_iterations", 30, 1, 1000);
   c.filling.acceleration = f.choice("acceleration", "aitken", {"aitken", "anderson", "none"});
   c.filling.anderson_depth = f.integer("anderson_depth", 5, 1, 50);
-  c.filling.orthotropic
-      = f.choice("closure", "isotropic", {"isotropic", "orthotropic"}) == "orthotropic";
+  c.filling.closure
+      = f.choice("closure", "isotropic", {"isotropic", "orthotropic", "stress_ratio"});
   c.filling.max_anisotropy = f.number("max_anisotropy", 5.0, Range{1.0, 1e6, false, false});
   c.filling.output_every = f.integer("output_every", 1, 1, 100000);
   f.finish();
@@ -225,8 +225,8 @@ Case read_case(const std::filesystem::path& file)
                                     "of theta != 0 vary with the tangent, which the Jacobian "
                                     "leaves out, and Newton then cycles (measured on case 1 at "
                                     "||F|| ~ 1e-5); use nitsche_theta = 0");
-    if (c.filling.orthotropic)
-      f.fail("closure", "= \"orthotropic\" is elastic only: the Mohr-Coulomb return "
+    if (c.filling.anisotropic())
+      f.fail("closure", "= \"" + c.filling.closure + "\" is elastic only: the Mohr-Coulomb return "
                         "mapping in principal stresses needs isotropic elasticity; use "
                         "closure = \"isotropic\" with material = \"mohr_coulomb\"");
     if (c.filling.air)
@@ -277,7 +277,7 @@ Case read_case(const std::filesystem::path& file)
   c.material = read_material(material_file);
   // Positive definiteness of the orthotropic law: nu^2 Ey/Ex < 1.
   const double limit = 1.0 / (c.material.nu * c.material.nu);
-  if (c.filling.orthotropic and !(c.filling.max_anisotropy < limit))
+  if (c.filling.anisotropic() and !(c.filling.max_anisotropy < limit))
     throw InputError(f.where("max_anisotropy") + ": [filling] max_anisotropy = "
                      + std::to_string(c.filling.max_anisotropy)
                      + ": must be < 1/nu^2 = " + std::to_string(limit)
@@ -287,7 +287,7 @@ Case read_case(const std::filesystem::path& file)
   // stiffness stays positive definite while Ey/Ex < (1 - nu)/(2 nu^2).
   const double nu = c.material.nu;
   const double strain_limit = nu > 0 ? (1 - nu) / (2 * nu * nu) : INFINITY;
-  if (c.filling.orthotropic and c.model.plane_strain()
+  if (c.filling.anisotropic() and c.model.plane_strain()
       and !(c.filling.max_anisotropy < strain_limit))
     throw InputError(f.where("max_anisotropy") + ": [filling] max_anisotropy = "
                      + std::to_string(c.filling.max_anisotropy)

@@ -116,8 +116,13 @@ struct FillingSettings
   /// last anderson_depth iterates, cell by cell in effect: docs/numerics.md).
   std::string acceleration = "aitken";
   int anderson_depth = 5;
-  bool orthotropic;          // Ex = E(s_h), Ey = E(s_v); else Ex = Ey = E(s)
-  double max_anisotropy;     // clamp of Ey/Ex (and Ex/Ey)
+  /// The moduli from the stress (docs/model.md section 4): "isotropic",
+  /// Ex = Ey = E(rho(s_mean)); "orthotropic", the published Ex = E(rho(s_h)),
+  /// Ey = E(rho(s_v)), clamped; "stress_ratio", sqrt(Ex Ey) = E(rho(s_mean))
+  /// and Ey/Ex a bounded function of s_v/s_h (docs/orthotropic_closure.md).
+  std::string closure = "isotropic";
+  bool anisotropic() const { return closure != "isotropic"; }
+  double max_anisotropy;     // bound of Ey/Ex (and Ex/Ey): the clamp, or the saturation
   int output_every;          // XDMF every n-th layer (the last always)
 };
 

@@ -140,7 +140,7 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
             {"walls", to_string(c.walls.condition)},
             {"filling", {{"layers", c.filling.layers},
                          {"update", c.filling.lagged ? "lagged" : "fixed_point"},
-                         {"closure", c.filling.orthotropic ? "orthotropic" : "isotropic"},
+                         {"closure", c.filling.closure},
                          {"max_anisotropy", c.filling.max_anisotropy},
                          {"acceleration", c.filling.lagged ? "none" : c.filling.acceleration},
                          {"tolerance", c.filling.tolerance}}},

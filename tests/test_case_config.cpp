@@ -156,6 +156,28 @@ TEST(CaseConfig, AnisotropyBeyondPositiveDefinitenessIsRejected)
   EXPECT_THAT(e, HasSubstr("must be < 1/nu^2"));
 }
 
+TEST(CaseConfig, EveryShippedCaseReads)
+{
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(test::source("cases")))
+    if (entry.path().extension() == ".toml")
+    {
+      EXPECT_NO_THROW(read_case(entry.path())) << entry.path();
+      ++n;
+    }
+  EXPECT_GE(n, 14);
+}
+
+TEST(CaseConfig, StressRatioBoundBeyondPositiveDefinitenessIsRejected)
+{
+  // The stress-ratio closure's saturation R stays below the law's limit too.
+  const std::string e = error_of(edited_case("aniso_ratio", "closure = \"isotropic\"",
+                                             "closure = \"stress_ratio\"",
+                                             "max_anisotropy = 5.0", "max_anisotropy = 11.2"));
+  EXPECT_THAT(e, HasSubstr("max_anisotropy = 11.2"));
+  EXPECT_THAT(e, HasSubstr("must be < 1/nu^2"));
+}
+
 namespace
 {
 /// A case of the given text in a fresh scratch directory (relative names

@@ -47,7 +47,7 @@ TEST(Defaults, ACaseWithoutOptionalTablesRunsAsCase1)
   EXPECT_EQ(a.max_iterations, b.max_iterations);
   EXPECT_EQ(a.acceleration, b.acceleration);
   EXPECT_EQ(a.anderson_depth, b.anderson_depth);
-  EXPECT_EQ(a.orthotropic, b.orthotropic);
+  EXPECT_EQ(a.closure, b.closure);
   EXPECT_EQ(a.max_anisotropy, b.max_anisotropy);
   EXPECT_EQ(a.output_every, b.output_every);
 

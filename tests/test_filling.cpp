@@ -203,7 +203,7 @@ TEST(Filling, AndersonConvergesTheOrthotropicClosureWhereAitkenDoesNot)
   auto orthotropic_case = [](const std::string& acceleration)
   {
     Case c = filling_case(1, false);
-    c.filling.orthotropic = true;
+    c.filling.closure = "orthotropic";
     c.filling.max_anisotropy = 10;
     c.filling.tolerance = 1e-2;
     c.filling.max_iterations = 200;
@@ -228,4 +228,72 @@ TEST(Filling, AndersonConvergesTheOrthotropicClosureWhereAitkenDoesNot)
   const PropertyUpdate u = laws.update_properties("none", c.filling.tolerance);
   EXPECT_LE(u.change, c.filling.tolerance);
   EXPECT_EQ(u.unconverged, 0);
+}
+
+// The stress-ratio closure (issue 14): sqrt(Ex Ey) from the density, Ey/Ex a
+// bounded function of s_v/s_h. Its tangent is positive in every cell
+// (scripts/closure_tangent.py), and its fixed point converges with plain
+// Aitken: the laws hold in every cell, and two different starting guesses
+// reach the same state.
+TEST(Filling, StressRatioClosureConvergesToOneStateFromTwoStarts)
+{
+  Case c = filling_case(1, false);
+  c.filling.closure = "stress_ratio";
+  c.filling.max_anisotropy = 5;
+  c.filling.tolerance = 1e-4;
+  c.filling.max_iterations = 100;
+  Filled f = fill(c);
+  const LayerRecord& r = f.records.back();
+  ASSERT_TRUE(r.fixed_point_converged) << r.unconverged_cells << " cells still changing";
+  EXPECT_EQ(r.clamped_cells, 0) << "no clamp: the bound is a smooth saturation";
+
+  LinearSolver solver(MPI_COMM_WORLD, "fill_", test::direct_solver_options());
+  auto laws_change = [&]()
+  {
+    EXPECT_TRUE(f.model->solve(solver, test::newton(c)).converged);
+    f.model->update_stress();
+    PowderLaws laws(*f.model, c.material, c.filling);
+    return laws.update_properties("none", c.filling.tolerance);
+  };
+  // The laws on the converged state's stress hold in every cell.
+  const PropertyUpdate u = laws_change();
+  EXPECT_LE(u.change, c.filling.tolerance);
+  EXPECT_EQ(u.unconverged, 0);
+  const double gate = f.model->reactions().gate[1];
+  auto copy = [](const auto& fn)
+  { return std::vector<double>(fn->x()->array().begin(), fn->x()->array().end()); };
+  const std::vector<double> Ex = copy(f.model->material().Ex());
+  const std::vector<double> Ey = copy(f.model->material().Ey());
+  double anisotropy = 0;
+  for (std::size_t i = 0; i < Ex.size(); ++i)
+    anisotropy = std::max(anisotropy, Ey[i] / Ex[i]);
+  EXPECT_GT(anisotropy, 2.0) << "the closure is anisotropic";
+  EXPECT_LT(anisotropy, c.filling.max_anisotropy);
+
+  // Second and third starts: every cell isotropic at twice / half the
+  // geometric mean of its converged moduli (ln 2 = 0.69 away).
+  for (double factor : {2.0, 0.5})
+  {
+    MaterialState& m = f.model->material();
+    for (std::int32_t cell : f.model->powder_cells())
+    {
+      const double E = factor * std::sqrt(m.value(m.Ex(), cell) * m.value(m.Ey(), cell));
+      m.set_moduli(cell, E, E);
+    }
+    LinearSolver s2(MPI_COMM_WORLD, "fill_", test::direct_solver_options());
+    PowderLaws laws(*f.model, c.material, c.filling);
+    bool converged = false;
+    for (int it = 0; it < c.filling.max_iterations and !converged; ++it)
+    {
+      ASSERT_TRUE(f.model->solve(s2, test::newton(c)).converged);
+      f.model->update_stress();
+      converged = laws.update_properties("aitken", c.filling.tolerance).change
+                  <= c.filling.tolerance;
+    }
+    ASSERT_TRUE(converged) << "start x " << factor;
+    ASSERT_TRUE(f.model->solve(s2, test::newton(c)).converged);
+    EXPECT_NEAR(f.model->reactions().gate[1], gate, 1e-3 * std::abs(gate)) << "start x " << factor;
+    EXPECT_LT(max_log_difference(copy(f.model->material().Ex()), Ex), 1e-2) << "start x " << factor;
+    EXPECT_LT(max_log_difference(copy(f.model->material().Ey()), Ey), 1e-2) << "start x " << factor;
+  }
 }

@@ -158,11 +158,22 @@ TEST(ParallelFilling, DistributedAndersonOrthotropicFillingMatchesSerial)
   REQUIRE_RANKS(2);
   Case c = test::coarse_case1();
   c.filling.layers = 1;
-  c.filling.orthotropic = true;
+  c.filling.closure = "orthotropic";
   c.filling.max_anisotropy = 5;
   c.filling.max_iterations = 200;
   c.filling.acceleration = "anderson";
   expect_same_filling(c, "parallel_anderson");
+}
+
+TEST(ParallelFilling, DistributedStressRatioFillingMatchesSerial)
+{
+  // The well-posed anisotropic closure (issue 14), 3 layers, plain Aitken.
+  REQUIRE_RANKS(2);
+  Case c = test::coarse_case1();
+  c.filling.layers = 3;
+  c.filling.closure = "stress_ratio";
+  c.filling.tolerance = 1e-4;
+  expect_same_filling(c, "parallel_stress_ratio");
 }
 
 TEST(ParallelFilling, DistributedPlasticFillingMatchesSerial)

@@ -20,22 +20,9 @@ import pathlib
 import sys
 import tomllib
 
+from closure_tangent import Laws  # the powder laws, floors included (same directory)
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-
-
-class Laws:
-    """The powder laws of docs/model.md section 3, floors included."""
-
-    def __init__(self, material):
-        d, e = material["density"], material["modulus"]
-        self.a, self.b, self.rho0, self.s_min = d["a"], d["b"], d["rho0"], d["s_min"]
-        self.A, self.B, self.E0 = e["a"], e["b"], e["E0"]
-        self.nu = material["elasticity"]["nu"]
-        self.p = self.B * self.a  # d ln E / d ln s on the unfloored branch
-
-    def modulus(self, s):
-        rho = max(self.a * math.log(max(s, self.s_min)) + self.b, self.rho0)
-        return max(self.A * math.exp(self.B * rho), self.E0)
 
 
 def stress(Ex, Ey, nu, ex, ey, plane_strain):

@@ -181,39 +181,32 @@ PropertyUpdate PowderLaws::update_properties(const std::string& acceleration,
   if (non_finite > 0)
     return {change, 1.0, static_cast<std::int64_t>(clamped), non_finite, unconverged};
 
-  if (acceleration == "anderson" and change > tolerance)
-  {
-    const std::vector<double> step = anderson_step(x, r);
-    _r_prev = r;
-    _have_previous = true;
-    std::size_t i = 0;
-    for (std::int32_t cell : cells)
-    {
-      const std::int32_t d = dofmap->cell_dofs(cell)[0];
-      for (int k = 0; k < 3; ++k, ++i)
-        current[k]->x()->mutable_array()[d] *= std::exp(step[i]);
-    }
-    for (auto& f : current)
-      f->x()->scatter_fwd();
-    return {change, 1.0, static_cast<std::int64_t>(clamped), 0, unconverged};
-  }
-
-  // Aitken (Irons-Tuck): omega_k = -omega_{k-1} r_{k-1}.(r_k - r_{k-1}) / |r_k - r_{k-1}|^2
+  // The step in log space: Anderson's extrapolation, or omega r with
+  // Aitken's omega (1 without acceleration and once within the tolerance).
+  std::vector<double> step;
   double omega = 1.0;
-  // (_have_previous, not the local sizes: a rank may hold no active cell.)
-  if (acceleration == "aitken" and change > tolerance and _have_previous)
+  if (acceleration == "anderson" and change > tolerance)
+    step = anderson_step(x, r);
+  else
   {
-    double num = 0, den = 0;
-    for (std::size_t i = 0; i < r.size(); ++i)
+    // Aitken (Irons-Tuck): omega_k = -omega_{k-1} r_{k-1}.(r_k - r_{k-1}) / |r_k - r_{k-1}|^2
+    // (_have_previous, not the local sizes: a rank may hold no active cell.)
+    if (acceleration == "aitken" and change > tolerance and _have_previous)
     {
-      const double dr = r[i] - _r_prev[i];
-      num += _r_prev[i] * dr;
-      den += dr * dr;
+      double num = 0, den = 0;
+      for (std::size_t i = 0; i < r.size(); ++i)
+      {
+        const double dr = r[i] - _r_prev[i];
+        num += _r_prev[i] * dr;
+        den += dr * dr;
+      }
+      MPI_Allreduce(MPI_IN_PLACE, &num, 1, MPI_DOUBLE, MPI_SUM, comm);
+      MPI_Allreduce(MPI_IN_PLACE, &den, 1, MPI_DOUBLE, MPI_SUM, comm);
+      if (den > 0)
+        omega = std::clamp(-_omega * num / den, 0.1, 10.0);
     }
-    MPI_Allreduce(MPI_IN_PLACE, &num, 1, MPI_DOUBLE, MPI_SUM, comm);
-    MPI_Allreduce(MPI_IN_PLACE, &den, 1, MPI_DOUBLE, MPI_SUM, comm);
-    if (den > 0)
-      omega = std::clamp(-_omega * num / den, 0.1, 10.0);
+    step.resize(r.size());
+    std::transform(r.begin(), r.end(), step.begin(), [omega](double ri) { return omega * ri; });
   }
   _r_prev = r;
   _have_previous = true;
@@ -224,10 +217,7 @@ PropertyUpdate PowderLaws::update_properties(const std::string& acceleration,
   {
     const std::int32_t d = dofmap->cell_dofs(cell)[0];
     for (int k = 0; k < 3; ++k, ++i)
-    {
-      auto x = current[k]->x()->mutable_array();
-      x[d] *= std::exp(omega * r[i]);
-    }
+      current[k]->x()->mutable_array()[d] *= std::exp(step[i]);
   }
   for (auto& f : current)
     f->x()->scatter_fwd();

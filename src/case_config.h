@@ -152,6 +152,12 @@ struct OpeningSettings
   /// default: directional with the associated flow rule, residual with the
   /// material's; plastic_problem.h line_search_for).
   std::string line_search = "auto";
+  /// Newton iterations per load step of the collapse analysis (the gate
+  /// release and the search; a stalled step is retried once with the other
+  /// line search). Near the limit semismooth Newton plateaus and then
+  /// converges, so F found is a lower bound that rises with this cap
+  /// (docs/numerics.md, "Newton near a limit load").
+  int newton_max_iterations = 40;
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

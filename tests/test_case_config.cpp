@@ -156,6 +156,15 @@ TEST(CaseConfig, AnisotropyBeyondPositiveDefinitenessIsRejected)
   EXPECT_THAT(e, HasSubstr("must be < 1/nu^2"));
 }
 
+TEST(CaseConfig, CollapseNewtonCapIsReadAndBounded)
+{
+  const Case c = read_case(edited_case("cap", "max_steps = 500", "max_steps = 500\nnewton_max_iterations = 150"));
+  EXPECT_EQ(c.opening.newton_max_iterations, 150);
+  EXPECT_EQ(read_case(test::source("cases/case1.toml")).opening.newton_max_iterations, 40);
+  const std::string e = error_of(edited_case("cap_low", "max_steps = 500", "max_steps = 500\nnewton_max_iterations = 2"));
+  EXPECT_THAT(e, HasSubstr("newton_max_iterations"));
+}
+
 TEST(CaseConfig, EveryShippedCaseReads)
 {
   int n = 0;

@@ -113,7 +113,7 @@ struct FillingSettings
   int max_iterations;        // fixed-point iterations per layer
   /// Acceleration of the fixed point: "none", "aitken" (one relaxation
   /// factor for all cells, Irons-Tuck) or "anderson" (multi-secant over the
-  /// last anderson_depth iterates, cell by cell in effect: docs/numerics.md).
+  /// last anderson_depth iterates: docs/model.md section 5).
   std::string acceleration = "aitken";
   int anderson_depth = 5;
   /// The moduli from the stress (docs/model.md section 4): "isotropic",

@@ -29,7 +29,10 @@ PowderLaws::PowderLaws(HopperModel& model, const Material& m,
          {"rho0", c(m.rho0)},       {"s_min", c(m.s_min)},
          {"E_a", c(m.modulus_a)},   {"E_b", c(m.modulus_b)},
          {"E0", c(m.E0)},           {"c0", c(m.c0)},
-         {"c1", c(m.c1)},           {"closure_kind", c(f.closure == "orthotropic" ? 1.0 : f.closure == "stress_ratio" ? 2.0 : 0.0)},
+         {"c1", c(m.c1)},
+         {"closure_kind", c(f.closure == "orthotropic"    ? 1.0   // forms/material_laws.py
+                            : f.closure == "stress_ratio" ? 2.0
+                                                          : 0.0)},
          {"max_anisotropy", c(f.max_anisotropy)}};
   const std::map<std::string, std::shared_ptr<const df::Function<T>>> coefficients
       = {{"stress_cell", model.stress()}, {"s1_hist", model.material().s1_hist()}};

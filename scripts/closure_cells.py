@@ -94,7 +94,9 @@ def main():
         tangent_counts["D not positive"] += not positive
         not_positive[kind] += not positive
     n = len(Ex)
-    print(f"{n} cells: " + ", ".join(f"{k} {v} ({100 * v / n:.1f} %)" for k, v in counts.items()))
+    # (The categories are the published closure's single-cell criterion,
+    # p w from its law; for other closures they only locate the cells.)
+    print(f"{n} cells (single-cell criterion of the published closure): " + ", ".join(f"{k} {v} ({100 * v / n:.1f} %)" for k, v in counts.items()))
     slopes.sort()
     q = lambda f: slopes[int(f * (len(slopes) - 1))]
     print("p w quantiles (0, 1, 50, 99, 100 %): "

@@ -162,7 +162,8 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
       // Reactions of the state just solved (before its properties move on).
       rec.reactions = model.reactions();
       model.update_stress();
-      const PropertyUpdate u = laws.update_properties(f.lagged ? "none" : f.acceleration, f.tolerance);
+      const PropertyUpdate u
+          = laws.update_properties(f.lagged ? "none" : f.acceleration, f.tolerance);
       if (model.plastic())
         laws.update_cohesion();
       if (u.non_finite > 0)

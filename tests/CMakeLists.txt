@@ -110,8 +110,9 @@ add_test(NAME stability_subset
 # iteration stable exactly where p |w| < 1.
 add_test(NAME closure_single_cell
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/closure_single_cell.py --check)
-# ... and its consistent tangent D = d sigma / d eps (both closures): the
-# closed form against finite differences of the locally solved law.
+# ... and the consistent tangent D = d sigma / d eps of the three closures:
+# the closed form against finite differences of the locally solved law, and
+# D positive except where the derivation says (half-floored published cells).
 add_test(NAME closure_tangent
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/closure_tangent.py --check)
 

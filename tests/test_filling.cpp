@@ -247,18 +247,16 @@ TEST(Filling, StressRatioClosureConvergesToOneStateFromTwoStarts)
   ASSERT_TRUE(r.fixed_point_converged) << r.unconverged_cells << " cells still changing";
   EXPECT_EQ(r.clamped_cells, 0) << "no clamp: the bound is a smooth saturation";
 
-  LinearSolver solver(MPI_COMM_WORLD, "fill_", test::direct_solver_options());
-  auto laws_change = [&]()
-  {
-    EXPECT_TRUE(f.model->solve(solver, test::newton(c)).converged);
-    f.model->update_stress();
-    PowderLaws laws(*f.model, c.material, c.filling);
-    return laws.update_properties("none", c.filling.tolerance);
-  };
   // The laws on the converged state's stress hold in every cell.
-  const PropertyUpdate u = laws_change();
-  EXPECT_LE(u.change, c.filling.tolerance);
-  EXPECT_EQ(u.unconverged, 0);
+  LinearSolver solver(MPI_COMM_WORLD, "fill_", test::direct_solver_options());
+  ASSERT_TRUE(f.model->solve(solver, test::newton(c)).converged);
+  f.model->update_stress();
+  {
+    PowderLaws laws(*f.model, c.material, c.filling);
+    const PropertyUpdate u = laws.update_properties("none", c.filling.tolerance);
+    EXPECT_LE(u.change, c.filling.tolerance);
+    EXPECT_EQ(u.unconverged, 0);
+  }
   const double gate = f.model->reactions().gate[1];
   auto copy = [](const auto& fn)
   { return std::vector<double>(fn->x()->array().begin(), fn->x()->array().end()); };
@@ -280,18 +278,17 @@ TEST(Filling, StressRatioClosureConvergesToOneStateFromTwoStarts)
       const double E = factor * std::sqrt(m.value(m.Ex(), cell) * m.value(m.Ey(), cell));
       m.set_moduli(cell, E, E);
     }
-    LinearSolver s2(MPI_COMM_WORLD, "fill_", test::direct_solver_options());
     PowderLaws laws(*f.model, c.material, c.filling);
     bool converged = false;
     for (int it = 0; it < c.filling.max_iterations and !converged; ++it)
     {
-      ASSERT_TRUE(f.model->solve(s2, test::newton(c)).converged);
+      ASSERT_TRUE(f.model->solve(solver, test::newton(c)).converged);
       f.model->update_stress();
       converged = laws.update_properties("aitken", c.filling.tolerance).change
                   <= c.filling.tolerance;
     }
     ASSERT_TRUE(converged) << "start x " << factor;
-    ASSERT_TRUE(f.model->solve(s2, test::newton(c)).converged);
+    ASSERT_TRUE(f.model->solve(solver, test::newton(c)).converged);
     EXPECT_NEAR(f.model->reactions().gate[1], gate, 1e-3 * std::abs(gate)) << "start x " << factor;
     EXPECT_LT(max_log_difference(copy(f.model->material().Ex()), Ex), 1e-2) << "start x " << factor;
     EXPECT_LT(max_log_difference(copy(f.model->material().Ey()), Ey), 1e-2) << "start x " << factor;

@@ -51,6 +51,8 @@ COHESIONS = (100.0, 250.0, 500.0)
 SHALLOW, FULL = 0.05, 1.41
 REUSE = False
 REPORT_ONLY = False
+NEWTON_CAP = None  # --newton-cap: [opening] newton_max_iterations, else the case's
+STEM = "arching"   # the results' file names (arching_capN with --newton-cap)
 
 
 def material(c, E_factor):
@@ -112,7 +114,9 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
         f"[mesh]\nsize_bulk = {bulk}\nsize_outlet = {gate}\nsize_transition = {gate}\n"
         "[model]\ndegree = 2\n[filling]\nlayers = 3\n[output]\nplots = false\n"
         '[opening]\nenabled = true\nmodel = "collapse"\nflow_rule = "associated"\n'
-        f'consolidation = "{consolidation}"\n' + WALLS.get(walls, ""))
+        f'consolidation = "{consolidation}"\n'
+        + (f"newton_max_iterations = {NEWTON_CAP}\n" if NEWTON_CAP else "")
+        + WALLS.get(walls, ""))
     if c is None:  # case 1's law: B_arch from the consolidation over the outlet
         B = 0.07 if consolidation == "flow" else 0.25
     else:
@@ -203,7 +207,7 @@ def write_results(rows):
     keys = ["series", "c", "consolidation", "mesh", "cells", "straight", "E_factor", "B_crit",
             "B_arch", "ratio", "rho_outlet", "cohesion_outlet", "H", "half_angle",
             "jenike_B_min", "jenike_own_law_B_min", "trials", "seconds", "reason"]
-    with open(RESULTS / "arching.csv", "w", newline="") as fh:
+    with open(RESULTS / f"{STEM}.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         for r in rows:
@@ -214,7 +218,10 @@ def write_results(rows):
              "(c1 = 0), phi = 31 deg, psi = phi, P2, plane strain, 3 layers; B_crit from "
              "F(B) = 1 (`hopper critical-outlet`), B_arch = H(alpha) sigma_c / (rho g) at the "
              "trial nearest B_crit. Meshes bulk/gate: M1 40/10, M2 20/5, M3 10/2.5 mm. "
-             "Two runs at a time on 2 cores (seconds are wall time of the trials).",
+             "Two runs at a time on 2 cores (seconds are wall time of the trials). "
+             + (f"Newton's cap per collapse step: {NEWTON_CAP} iterations "
+                "([opening] newton_max_iterations)." if NEWTON_CAP else
+                "Newton's cap per collapse step: the case's [opening] newton_max_iterations."),
              "",
              "| series | c (Pa) | mesh | cells | straight (m) | E | B_crit (mm) | B_arch (mm) "
              "| B_crit / B_arch | rho outlet | half angle | trials | s |",
@@ -265,7 +272,7 @@ def write_results(rows):
             f"{r['cohesion_outlet']:.0f} | {1e3 * r['B_arch']:.1f} | "
             f"{f(jb and 1e3 * jb, '.1f')} | {f(r['jenike_own_law_B_min'] and 1e3 * r['jenike_own_law_B_min'], '.1f')} | "
             f"{f(jb and r['B_crit'] / jb, '.2f')} | {r['trials']} | {r['seconds']:.0f} |")
-    (RESULTS / "arching.md").write_text("\n".join(lines) + "\n")
+    (RESULTS / f"{STEM}.md").write_text("\n".join(lines) + "\n")
     plot(rows)
 
 
@@ -311,7 +318,7 @@ def plot(rows):
     ax.set_title("critical outlet width")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(RESULTS / "arching.png", dpi=130)
+    fig.savefig(RESULTS / f"{STEM}.png", dpi=130)
 
 
 def main():
@@ -324,10 +331,17 @@ def main():
     ap.add_argument("--only", default="", help="run only the jobs whose tag contains this")
     ap.add_argument("--report-only", action="store_true",
                     help="no runs: the tables and plot from bench/runs/arching")
+    ap.add_argument("--newton-cap", type=int, default=None,
+                    help="[opening] newton_max_iterations of every run (default: the "
+                         "case's); runs in bench/runs/arching_capN, results in "
+                         "bench/results/arching_capN.*")
     a = ap.parse_args()
-    global REUSE, REPORT_ONLY
+    global REUSE, REPORT_ONLY, NEWTON_CAP, STEM, RUNS
     REUSE = a.reuse
     REPORT_ONLY = a.report_only
+    if a.newton_cap:
+        NEWTON_CAP, STEM = a.newton_cap, f"arching_cap{a.newton_cap}"
+        RUNS = RUNS.parent / STEM
     jobs = plan(a.quick)
     if a.only:
         jobs = [j for j in jobs if a.only in tag_of(*j)]
@@ -345,7 +359,7 @@ def main():
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
         rows = list(pool.map(run, jobs))
     write_results(rows)
-    print(f"wrote {RESULTS / 'arching.md'}")
+    print(f"wrote {RESULTS / (STEM + '.md')}")
     return 0 if all(r.get("bracketed") for r in rows) else 1
 
 

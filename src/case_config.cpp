@@ -183,7 +183,9 @@ Case read_case(const std::filesystem::path& file)
   c.opening.consolidation = op.choice("consolidation", "filling", {"filling", "flow"});
   c.opening.flow_rule = op.choice("flow_rule", "associated", {"associated", "material"});
   c.opening.line_search = op.choice("line_search", "auto", {"auto", "directional", "residual"});
-  c.opening.newton_max_iterations = op.integer("newton_max_iterations", 40, 5, 10000);
+  c.opening.newton_max_iterations
+      = op.integer("newton_max_iterations", kCollapseNewtonCap, 5, 10000);
+  c.opening.retry_stalled_steps = op.boolean("retry_stalled_steps", false);
   c.opening.unloading_factor = op.number("unloading_factor", 1.0, Range{1.0, 1e3, false, false});
   c.opening.clip_tension = op.boolean("clip_tension", false);
   // Decided below, with the formulation: "principal" is the default (and

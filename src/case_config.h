@@ -14,6 +14,12 @@
 
 namespace hopper
 {
+/// Newton iterations per step of the collapse analysis ([opening]
+/// newton_max_iterations). Near the limit the semismooth Newton plateaus
+/// before it converges, so a smaller cap takes stalls for the limit: on
+/// case 1 (flow consolidation, 40/10 mm) F is 0.745 / 0.783 / 0.791 /
+/// 0.799 / 0.799 at 40 / 80 / 150 / 300 / 600 (docs/numerics.md).
+inline constexpr int kCollapseNewtonCap = 150;
 
 /// Powder laws (docs/model.md section 3); stresses in Pa, densities in kg/m^3.
 struct Material
@@ -153,11 +159,11 @@ struct OpeningSettings
   /// material's; plastic_problem.h line_search_for).
   std::string line_search = "auto";
   /// Newton iterations per load step of the collapse analysis (the gate
-  /// release and the search; a stalled step is retried once with the other
-  /// line search). Near the limit semismooth Newton plateaus and then
-  /// converges, so F found is a lower bound that rises with this cap
-  /// (docs/numerics.md, "Newton near a limit load").
-  int newton_max_iterations = 40;
+  /// release and the search; kCollapseNewtonCap by default).
+  int newton_max_iterations = kCollapseNewtonCap;
+  /// A stalled step (the cap reached, no solver error) tried again with the
+  /// other line search before it is judged (CollapseSettings).
+  bool retry_stalled_steps = false;
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

@@ -42,8 +42,10 @@ struct CollapseSettings
   /// set both together).
   LineSearch line_search = LineSearch::directional;
   /// A step that stalls (Newton's iteration limit, no solver error) is
-  /// tried again with the other line search before it is judged.
-  bool retry_stalled_steps = true;
+  /// tried again with the other line search before it is judged ([opening]
+  /// retry_stalled_steps). Off by default: with the cap at 150 it found
+  /// the same F at twice the cost (docs/numerics.md).
+  bool retry_stalled_steps = false;
   /// The mechanism's mass-flow test ([opening] mass_flow_wall_fraction).
   double mass_flow_wall_fraction = 0.5;
   /// Rounds ([opening] max_rounds): where the powder over the outlet
@@ -57,7 +59,15 @@ struct CollapseSettings
   /// hopper emptied: what stands after them is a residue on the walls, not
   /// an arch or a rat-hole ([opening] mass_flow_fallen_fraction).
   double emptied_fraction = 0.9;
-  plasticity::CollapseCriterion criterion;
+  plasticity::CollapseCriterion criterion = with_cap(kCollapseNewtonCap);
+
+private:
+  static plasticity::CollapseCriterion with_cap(int cap)
+  {
+    plasticity::CollapseCriterion c;
+    c.max_iterations = cap;
+    return c;
+  }
 };
 
 /// A round of the analysis that ended in a collapse: the region its

@@ -158,9 +158,14 @@ TEST(CaseConfig, AnisotropyBeyondPositiveDefinitenessIsRejected)
 
 TEST(CaseConfig, CollapseNewtonCapIsReadAndBounded)
 {
-  const Case c = read_case(edited_case("cap", "max_steps = 500", "max_steps = 500\nnewton_max_iterations = 150"));
-  EXPECT_EQ(c.opening.newton_max_iterations, 150);
-  EXPECT_EQ(read_case(test::source("cases/case1.toml")).opening.newton_max_iterations, 40);
+  const Case c = read_case(edited_case("cap", "max_steps = 500",
+                                       "max_steps = 500\nnewton_max_iterations = 300\n"
+                                       "retry_stalled_steps = true"));
+  EXPECT_EQ(c.opening.newton_max_iterations, 300);
+  EXPECT_TRUE(c.opening.retry_stalled_steps);
+  const Case shipped = read_case(test::source("cases/case1.toml"));
+  EXPECT_EQ(shipped.opening.newton_max_iterations, kCollapseNewtonCap);
+  EXPECT_FALSE(shipped.opening.retry_stalled_steps);
   const std::string e = error_of(edited_case("cap_low", "max_steps = 500", "max_steps = 500\nnewton_max_iterations = 2"));
   EXPECT_THAT(e, HasSubstr("newton_max_iterations"));
 }

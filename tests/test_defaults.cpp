@@ -1,6 +1,7 @@
 // One place for defaults: the code's fallbacks are the benchmarked values of
 // cases/case1.toml, so a case that leaves a table out runs as case 1 does.
 #include "case_config.h"
+#include "collapse.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -59,6 +60,12 @@ TEST(Defaults, ACaseWithoutOptionalTablesRunsAsCase1)
   EXPECT_EQ(o.max_steps, p.max_steps);
   EXPECT_EQ(o.mass_flow_wall_fraction, p.mass_flow_wall_fraction);
   EXPECT_EQ(o.mass_flow_fallen_fraction, p.mass_flow_fallen_fraction);
+  EXPECT_EQ(o.newton_max_iterations, p.newton_max_iterations);
+  EXPECT_EQ(o.retry_stalled_steps, p.retry_stalled_steps);
+  // ... and the collapse analysis called from code (the tests) as from a case.
+  const CollapseSettings code;
+  EXPECT_EQ(code.criterion.max_iterations, o.newton_max_iterations);
+  EXPECT_EQ(code.retry_stalled_steps, o.retry_stalled_steps);
 
   EXPECT_EQ(minimal.mesh.size_bulk, shipped.mesh.size_bulk);
   EXPECT_EQ(minimal.mesh.size_outlet, shipped.mesh.size_outlet);

@@ -277,8 +277,9 @@ TEST(Arching, NearTheLimitNewtonReachesTheEquilibriaBacktrackingStoppedShortOf)
   // mesh: residual backtracking stalled from F = 0.61 up (steps of 0.1-0.3 %
   // failing with alpha = 1/64 at almost every iteration), F ">= 0.607" and
   // not determined, where equilibria exist up to 0.744 (docs/numerics.md,
-  // "Newton near a limit load"). The directional line search, with a stalled
-  // step retried by the other one, reaches them and confirms the bracket.
+  // "Newton near a limit load"). The directional line search reaches them
+  // and confirms the bracket; with Newton capped at 40 iterations per step F
+  // was 0.745, at the default 150 it is 0.791 (0.799 at 300 and 600).
   Case cs = read_case(test::source("cases/case1_collapse.toml"));
   cs.mesh.size_bulk = 0.04;
   cs.mesh.size_outlet = 0.01;
@@ -293,7 +294,7 @@ TEST(Arching, NearTheLimitNewtonReachesTheEquilibriaBacktrackingStoppedShortOf)
   EXPECT_TRUE(A.release_mechanism); // it collapses at F = 1
   ASSERT_TRUE(A.determined()) << fmt::format("F_lo {}", A.F_lo);
   EXPECT_EQ(A.search.unclassified, 0);
-  EXPECT_GE(A.F_lo, 0.72);  // 0.744 measured: beyond backtracking's 0.607
-  EXPECT_LE(A.F_hi, 0.80);  // Jenike's plateau k c1 ff = 0.73 (docs/model.md 15)
+  EXPECT_GE(A.F_lo, 0.78);  // 0.789 measured: beyond the cap-40 0.744 and backtracking's 0.607
+  EXPECT_LE(A.F_hi, 0.82);  // 0.801 at cap 600 (Jenike's plateau k c1 ff = 0.73, docs/model.md 15)
   EXPECT_LE(A.search.steps, 20); // 9 measured
 }

@@ -144,7 +144,9 @@ def main():
              "tester's flow function (intercept fit), flow consolidation by assumption (so quoted "
              "beside the flow rows only); his flow pattern from the mass-flow boundary. F: the "
              "first round's (the powder over the outlet as filled; >= where only the verdict is "
-             "proven); the verdict follows the last round; the mechanism is the last round's.",
+             "proven); the verdict follows the last round; the mechanism is the last round's. "
+             "Newton's cap per collapse step: the cases' `[opening] newton_max_iterations` "
+             "(150, no retry of stalled steps, since the table of 2026-12-16; it was 40).",
              "",
              "| variation | model | verdict | F (first round) | rounds | mechanism / fallen | Jenike | "
              "Jenike's pattern | s |",

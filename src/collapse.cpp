@@ -170,6 +170,8 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   CollapseAnalysis A;
   model.set_associated_flow(settings.associated);
   A.associated = settings.associated;
+  A.newton_max_iterations = settings.criterion.max_iterations;
+  A.retry_stalled_steps = settings.retry_stalled_steps;
   HopperIncrement body(model);
   body.retry_stalled_steps = settings.retry_stalled_steps;
   plasticity::StepSettings s;
@@ -530,6 +532,8 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"flow_rule", a.associated ? "associated (psi = phi)"
                                                  : "the material's dilatancy angle"},
                       {"why", v.why},
+                      {"newton_max_iterations", a.newton_max_iterations},
+                      {"stalled_steps_retried", a.retry_stalled_steps},
                       {"method", "strength reduction (c and tan(phi) divided by F) with the gate open, "
                                  "from the filled state"},
                       {"determined", a.determined()},

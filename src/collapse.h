@@ -95,6 +95,10 @@ struct CollapseAnalysis
   bool release_mechanism = false;
   plasticity::CollapseResult search;
   bool associated = true;          // the flow rule it used
+  /// Newton's cap per step and the retry of stalled steps it used: F is a
+  /// lower bound that depends on both (docs/numerics.md).
+  int newton_max_iterations = 0;
+  bool retry_stalled_steps = false;
   double gate_release_seconds = 0;
   std::vector<std::string> gate_release_log; // one line per strength factor tried
   /// The displacement increment of the last step beyond collapse (from the

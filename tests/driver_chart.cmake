@@ -60,6 +60,13 @@ foreach(i RANGE ${last})
     message(FATAL_ERROR "point ${i}: the chart says F = ${F} in ${rounds} rounds, its run "
                         "${runF} in ${runRounds}")
   endif()
+  # It records the Newton cap and retry that bound its F (cases/case1_collapse.toml's).
+  string(JSON cap GET "${summary}" opening collapse newton_max_iterations)
+  string(JSON retried GET "${summary}" opening collapse stalled_steps_retried)
+  if(NOT cap EQUAL 150 OR NOT retried STREQUAL "OFF")
+    message(FATAL_ERROR "point ${i}: Newton's cap ${cap} and retry ${retried} recorded, "
+                        "the case asks for 150 and no retry")
+  endif()
   # F >= 1: it stands at once; F < 1: the first dome collapses, and only
   # a later round can stand.
   if(F GREATER_EQUAL 1 AND (NOT outcome STREQUAL "arching" OR NOT rounds EQUAL 1))

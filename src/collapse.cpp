@@ -490,11 +490,20 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
   const std::string what = a.void_reaches_top() ? "the powder left around the channel"
                            : before.empty()     ? "the powder over the outlet"
                                                 : "the powder over the cavity";
+  // No equilibrium within 5 % above F = 1: inside the model's own error
+  // (Newton's cap ~1 %, the mesh ~2.5 %, a later round's 5 % bracket).
+  const std::string margin
+      = a.F_hi <= kMarginalFactor
+            ? fmt::format(" It stands at the margin: no equilibrium at F = {:.3f}, within "
+                          "the model's own error of 1 (docs/known_limits.md), so read it as "
+                          "at the limit, not as safe.",
+                          a.F_hi)
+            : std::string();
   if (a.determined() and !a.below_range and a.stands)
     return {stands_outcome,
-            fmt::format("{}{} stands with the gate open: factor of safety F = {:.3f} >= 1. "
+            fmt::format("{}{} stands with the gate open: factor of safety F = {:.3f} >= 1.{} "
                         "With its strength divided by F it would fail so: {}",
-                        before, what, a.factor_of_safety(), shape)};
+                        before, what, a.factor_of_safety(), margin, shape)};
   if (a.stands)
     return {stands_outcome,
             fmt::format("{}{} stands with the gate open: it is in equilibrium with its "

@@ -24,6 +24,9 @@ namespace hopper
 {
 /// The loosest equilibrium tolerance of the collapse analysis's solves.
 constexpr double kCollapseRtol = 1e-8;
+/// A verdict "it stands" whose bracket ends (no equilibrium) at or below
+/// this F is reported as at the margin: within the model's own error.
+constexpr double kMarginalFactor = 1.05;
 
 struct CollapseSettings
 {

@@ -11,11 +11,14 @@
 
 #include <dolfinx/mesh/utils.h>
 #include <fmt/format.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 using namespace hopper;
+using ::testing::HasSubstr;
+using ::testing::Not;
 
 namespace
 {
@@ -173,6 +176,25 @@ TEST(Arching, ACollapsedDomeFallsOutAndWhatIsLeftIsAnalysedAgain)
         << v.outcome;
   EXPECT_NE(v.why.find(fmt::format("after {} round", A.rounds_before.size())), std::string::npos)
       << v.why;
+}
+
+TEST(Arching, AnArchWithin5PercentOfItsLimitIsReportedAtTheMargin)
+{
+  // Case 1's phi_w 20 variation (flow consolidation) ended so: after a dome
+  // fell, the rest stood at F = 1.000 and not at 1.031.
+  CollapseAnalysis A;
+  A.stands = true;
+  A.search.confirmed = true;
+  A.F_lo = 1.0;
+  A.F_hi = 1.031;
+  const CollapseVerdict marginal = collapse_verdict(A);
+  EXPECT_EQ(marginal.outcome, "arching");
+  EXPECT_THAT(marginal.why, HasSubstr("at the margin: no equilibrium at F = 1.031"));
+  A.F_lo = 1.2;
+  A.F_hi = 1.206;
+  const CollapseVerdict safe = collapse_verdict(A);
+  EXPECT_EQ(safe.outcome, "arching");
+  EXPECT_THAT(safe.why, Not(HasSubstr("margin")));
 }
 
 TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)

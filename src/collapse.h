@@ -62,15 +62,7 @@ struct CollapseSettings
   /// hopper emptied: what stands after them is a residue on the walls, not
   /// an arch or a rat-hole ([opening] mass_flow_fallen_fraction).
   double emptied_fraction = 0.9;
-  plasticity::CollapseCriterion criterion = with_cap(kCollapseNewtonCap);
-
-private:
-  static plasticity::CollapseCriterion with_cap(int cap)
-  {
-    plasticity::CollapseCriterion c;
-    c.max_iterations = cap;
-    return c;
-  }
+  plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
 };
 
 /// A round of the analysis that ended in a collapse: the region its

@@ -5,6 +5,7 @@ self-weight arch B_arch = H(alpha) sigma_c / (rho g).
 
     python3 bench/arching.py [--hopper build/hopper] [--jobs 2] [--quick]
                              [--reuse] [--only TAG] [--report-only]
+                             [--newton-cap N]
 
 The powder is case 1's flour with a uniform cohesion c (c1 = 0) and
 associated flow (psi = phi; see docs/model.md section 15 for why), filled in
@@ -28,6 +29,11 @@ Series:
   overburden  c = 250 on the middle mesh with straight sections of 0.05,
            0.2, 0.5 and 1.41 m: how the ratio moves with the weight above.
 --quick runs the coarsest mesh only (shallow and full), for a check.
+--newton-cap N sets [opening] newton_max_iterations in every run (Newton's
+cap per collapse step; F is a lower bound that rises with it) and keeps
+its runs and results apart: bench/runs/arching_capN, bench/results/
+arching_capN.* (bench/results/arching.md was measured at the earlier
+default of 40, arching_cap150.md at 150).
 Writes bench/results/arching.md, arching.csv and arching.png (the picture
 needs matplotlib: run it with Debian's /usr/bin/python3).
 """
@@ -126,7 +132,7 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
     done = d / "critical_outlet" / "critical_outlet.json"
     if REPORT_ONLY:
         if not done.exists():
-            return {"tag": tag, "error": "no earlier result (run without --report-only)"}
+            return {"tag": tag, "error": f"not run: no result in bench/runs/{RUNS.name} (run without --report-only)"}
         attempts = 0  # --report-only: the tables from the earlier runs
     elif REUSE and done.exists() and json.loads(done.read_text()).get("bracketed"):
         attempts = 0  # --reuse: a bracketed search of an earlier run stands

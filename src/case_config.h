@@ -181,6 +181,9 @@ struct OpeningSettings
   // powder fell at all.
   double mass_flow_wall_fraction;
   double mass_flow_fallen_fraction;
+  /// Collapse: an arch with no equilibrium at or below this F is reported
+  /// at the margin (CollapseSettings::marginal_factor).
+  double marginal_factor = 1.05;
 };
 
 struct OutputSettings

@@ -172,6 +172,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   A.associated = settings.associated;
   A.newton_max_iterations = settings.criterion.max_iterations;
   A.retry_stalled_steps = settings.retry_stalled_steps;
+  A.marginal_factor = settings.marginal_factor;
   HopperIncrement body(model);
   body.retry_stalled_steps = settings.retry_stalled_steps;
   plasticity::StepSettings s;
@@ -490,14 +491,13 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
   const std::string what = a.void_reaches_top() ? "the powder left around the channel"
                            : before.empty()     ? "the powder over the outlet"
                                                 : "the powder over the cavity";
-  // No equilibrium within 5 % above F = 1: inside the model's own error
-  // (Newton's cap ~1 %, the mesh ~2.5 %, a later round's 5 % bracket).
   const std::string margin
-      = a.F_hi <= kMarginalFactor
+      = a.F_hi <= a.marginal_factor
             ? fmt::format(" It stands at the margin: no equilibrium at F = {:.3f}, within "
-                          "the model's own error of 1 (docs/known_limits.md), so read it as "
-                          "at the limit, not as safe.",
-                          a.F_hi)
+                          "[opening] marginal_factor = {:.2f} of 1 (by default the model's "
+                          "own error, docs/known_limits.md), so read it as at the limit, not "
+                          "as safe.",
+                          a.F_hi, a.marginal_factor)
             : std::string();
   if (a.determined() and !a.below_range and a.stands)
     return {stands_outcome,

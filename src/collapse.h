@@ -24,9 +24,6 @@ namespace hopper
 {
 /// The loosest equilibrium tolerance of the collapse analysis's solves.
 constexpr double kCollapseRtol = 1e-8;
-/// A verdict "it stands" whose bracket ends (no equilibrium) at or below
-/// this F is reported as at the margin: within the model's own error.
-constexpr double kMarginalFactor = 1.05;
 
 struct CollapseSettings
 {
@@ -62,6 +59,11 @@ struct CollapseSettings
   /// hopper emptied: what stands after them is a residue on the walls, not
   /// an arch or a rat-hole ([opening] mass_flow_fallen_fraction).
   double emptied_fraction = 0.9;
+  /// An arch whose bracket ends (no equilibrium) at or below this F is
+  /// reported at the margin ([opening] marginal_factor): within the model's
+  /// own error of F = 1 (Newton's cap ~1 %, the mesh ~2.5 %, a later
+  /// round's 5 % bracket).
+  double marginal_factor = 1.05;
   plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
 };
 
@@ -94,6 +96,7 @@ struct CollapseAnalysis
   /// lower bound that depends on both (docs/numerics.md).
   int newton_max_iterations = 0;
   bool retry_stalled_steps = false;
+  double marginal_factor = 1.05;   // CollapseSettings::marginal_factor
   double gate_release_seconds = 0;
   std::vector<std::string> gate_release_log; // one line per strength factor tried
   /// The displacement increment of the last step beyond collapse (from the

@@ -195,6 +195,8 @@ TEST(Arching, AnArchWithin5PercentOfItsLimitIsReportedAtTheMargin)
   const CollapseVerdict safe = collapse_verdict(A);
   EXPECT_EQ(safe.outcome, "arching");
   EXPECT_THAT(safe.why, Not(HasSubstr("margin")));
+  A.marginal_factor = 1.25; // [opening] marginal_factor: a designer's own margin
+  EXPECT_THAT(collapse_verdict(A).why, HasSubstr("at the margin: no equilibrium at F = 1.206"));
 }
 
 TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)

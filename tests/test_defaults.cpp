@@ -66,6 +66,7 @@ TEST(Defaults, ACaseWithoutOptionalTablesRunsAsCase1)
   const CollapseSettings code;
   EXPECT_EQ(code.criterion.max_iterations, o.newton_max_iterations);
   EXPECT_EQ(code.retry_stalled_steps, o.retry_stalled_steps);
+  EXPECT_EQ(code.marginal_factor, o.marginal_factor);
 
   EXPECT_EQ(minimal.mesh.size_bulk, shipped.mesh.size_bulk);
   EXPECT_EQ(minimal.mesh.size_outlet, shipped.mesh.size_outlet);

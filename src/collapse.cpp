@@ -186,8 +186,9 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   s.verbose = verbose;
 
   // The gate goes: its support becomes a nodal force, ramped from its
-  // reaction down to zero in committed steps (halved where Newton fails),
-  // at strength factor F = 1. Where that fails, the filled state is
+  // reaction down to zero in committed steps (halved where Newton fails
+  // short of a mechanism), at strength factor F = 1. Where that fails (a
+  // mechanism, or steps below min_release_step), the filled state is
   // restored and the release tried at smaller F (the powder made
   // stronger), down to F_min, so that F < 1 is bracketed too.
   const auto t0 = std::chrono::steady_clock::now();
@@ -220,7 +221,8 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
       const double next = std::max(0.0, fraction - step);
       model.set_gate_support(next);
       const plasticity::StepReport r = body.solve(solver, s);
-      if (!r.converged and F >= 1.0 and mechanism(r, 1.0 - fraction, fraction - next))
+      const bool collapses = !r.converged and mechanism(r, 1.0 - fraction, fraction - next);
+      if (collapses and F >= 1.0)
         A.release_mechanism = true;
       A.gate_release_log.push_back(
           "F = " + std::to_string(F) + ", gate support " + std::to_string(next) + ": "
@@ -236,6 +238,12 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
       }
       body.rollback();
       model.set_gate_support(fraction);
+      // A mechanism: no equilibrium at this F with less support. Smaller
+      // steps would only find how much support the powder needs, which the
+      // search does not use (it starts from the fully released state), at
+      // Newton's cap each (case 1: 4 more failures, 40 % of the run).
+      if (collapses)
+        return false;
       step *= 0.5;
       if (step < settings.min_release_step)
         return false;

@@ -32,7 +32,8 @@ struct CollapseSettings
   double F_min = 0.1;
   double step = 0.25;              // first increments of F above the start
   /// The gate's support is released in steps of this fraction of its
-  /// reaction, halved where Newton fails, down to min_release_step.
+  /// reaction, halved where Newton fails, down to min_release_step; a
+  /// failed step that is a mechanism ends the release at that F at once.
   double release_step = 0.25;
   double min_release_step = 1.0 / 64;
   /// psi = phi in the release and the search ([opening] flow_rule).

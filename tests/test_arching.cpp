@@ -271,23 +271,25 @@ TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)
   EXPECT_LT(fc.s1_outlet_flow, 0.5 * fc.s1_outlet_filling);
 }
 
-TEST(Arching, AFailedFactorisationDuringTheGateReleaseDoesNotEndTheAnalysis)
+TEST(Arching, AFailedFactorisationDoesNotEndTheAnalysis)
 {
   // bench/arching.py's walls series (phi_w = 25 deg) met this trial: the
   // gate release at F = 1 runs away (a mechanism), and the factorisation of
-  // its last iterate fails (MUMPS). Before LinearSolver reset its KSP after
-  // a failed preconditioner, every later solve failed in 0 Newton
-  // iterations, down to F_min, and F was "below 0.1". Now it is bracketed:
-  // F = 0.751. (With the residual line search, on whose path the failed
-  // factorisation lies; the directional one does not meet it here.)
+  // an iterate fails (MUMPS). Before LinearSolver reset its KSP after a
+  // failed preconditioner, every later solve failed in 0 Newton iterations,
+  // down to F_min, and F was "below 0.1". Now it is bracketed. (With the
+  // residual line search, on whose path the failed factorisation lies; the
+  // directional one does not meet it here. Since a mechanism ends the
+  // release at once, the failure is met in the search, at F = 0.78.)
   Case cs = shallow_bin(250.0);
   cs.walls.friction_angle = 25.0;
   CollapseSettings residual_line_search;
   residual_line_search.line_search = LineSearch::residual;
   const Opened o = open_at(cs, 0.23865951683748168, residual_line_search);
   bool factorisation_failed = false;
-  for (const std::string& line : o.collapse.gate_release_log)
-    factorisation_failed = factorisation_failed or line.find("PC failed") != std::string::npos;
+  for (const auto* log : {&o.collapse.gate_release_log, &o.collapse.search.log})
+    for (const std::string& line : *log)
+      factorisation_failed = factorisation_failed or line.find("DIVERGED_PC_FAILED") != std::string::npos;
   EXPECT_TRUE(factorisation_failed) << "the trial no longer meets the failure it tests";
   ASSERT_TRUE(o.collapse.determined());
   EXPECT_FALSE(o.collapse.below_range);
@@ -320,5 +322,15 @@ TEST(Arching, NearTheLimitNewtonReachesTheEquilibriaBacktrackingStoppedShortOf)
   EXPECT_EQ(A.search.unclassified, 0);
   EXPECT_GE(A.F_lo, 0.78);  // 0.789 measured: beyond the cap-40 0.744 and backtracking's 0.607
   EXPECT_LE(A.F_hi, 0.82);  // 0.801 at cap 600 (Jenike's plateau k c1 ff = 0.73, docs/model.md 15)
-  EXPECT_LE(A.search.steps, 20); // 9 measured
+  EXPECT_LE(A.search.steps, 20); // 8 measured
+  // What a step at Newton's cap buys nothing for is not tried: the release
+  // at F = 1 ends at its first mechanism (it tried 4 more, smaller release
+  // steps, all at the cap), and the bracket's upper end, last tried from
+  // the final F_lo, is not tried again from there (an identical attempt).
+  int release_failures = 0;
+  for (const std::string& line : A.gate_release_log)
+    release_failures += line.find("no convergence") != std::string::npos;
+  EXPECT_EQ(release_failures, 1);
+  ASSERT_GE(A.search.log.size(), 2u);
+  EXPECT_NE(A.search.log.back(), A.search.log[A.search.log.size() - 2]);
 }

@@ -233,7 +233,10 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
   // from the final lo (a small increment, the easiest step for Newton). If
   // it converges, the bracket was at a premature Newton failure: continue
   // upwards from there.
-  for (int round = 0; round < crit.confirmations; ++round)
+  // Where hi's last attempt already started from the final lo (the last
+  // bisection step failed), the re-test would repeat that attempt from the
+  // same committed state, outcome for outcome: skip it.
+  for (int round = 0; round < crit.confirmations and hi_from != lo; ++round)
   {
     const double gap = hi - lo;
     const Outcome o = trial(hi, 0);

@@ -34,7 +34,9 @@
 // re-tested from the final lo (an increment of relative_bracket); if that
 // converges the bracket was false (CollapseResult::false_brackets) and the
 // search continues upwards; CollapseResult::confirmed: the final re-test
-// was beyond collapse.
+// was beyond collapse. (Where the last bisection step was the failure, hi
+// was already tried from the final lo: that attempt is the re-test, and it
+// is not repeated.)
 // Second confirmation, on converged states only (the displacement-strength
 // curve going vertical, Griffiths & Lane 1999 fig. 5): when the final
 // re-test fails without being judged a mechanism (non-associated flow near

@@ -186,11 +186,11 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   s.verbose = verbose;
 
   // The gate goes: its support becomes a nodal force, ramped from its
-  // reaction down to zero in committed steps (halved where Newton fails
-  // short of a mechanism), at strength factor F = 1. Where that fails (a
-  // mechanism, or steps below min_release_step), the filled state is
-  // restored and the release tried at smaller F (the powder made
-  // stronger), down to F_min, so that F < 1 is bracketed too.
+  // reaction down to zero in committed steps (halved where Newton fails),
+  // at strength factor F = 1. Where that fails (the last step a mechanism
+  // twice, or steps below min_release_step), the filled state is restored
+  // and the release tried at smaller F (the powder made stronger), down to
+  // F_min, so that F < 1 is bracketed too.
   const auto t0 = std::chrono::steady_clock::now();
   const plasticity::MaterialPoints::Committed filled = model.points().committed();
   auto restore_filled = [&]
@@ -216,6 +216,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   {
     body.set_strength_factor(F);
     double fraction = 1.0, step = settings.release_step;
+    int full_release_mechanisms = 0;
     while (fraction > 0)
     {
       const double next = std::max(0.0, fraction - step);
@@ -238,11 +239,15 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
       }
       body.rollback();
       model.set_gate_support(fraction);
-      // A mechanism: no equilibrium at this F with less support. Smaller
-      // steps would only find how much support the powder needs, which the
-      // search does not use (it starts from the fully released state), at
-      // Newton's cap each (case 1: 4 more failures, 40 % of the run).
-      if (collapses)
+      // The last step, to no support, was a mechanism twice, from two
+      // supports: the powder does not stand at this F without the gate.
+      // More, smaller steps towards it would only find how much support
+      // it needs, which the search does not use, at Newton's cap each
+      // (case 1: 3 more failures, a third of the run). A mechanism on the
+      // way, with support left, is not trusted: the unconverged iterate of
+      // a large step can wander (a chart point failed at support 0.75 and
+      // stood, F 1.01, with smaller steps).
+      if (collapses and next == 0.0 and ++full_release_mechanisms >= 2)
         return false;
       step *= 0.5;
       if (step < settings.min_release_step)

@@ -32,8 +32,9 @@ struct CollapseSettings
   double F_min = 0.1;
   double step = 0.25;              // first increments of F above the start
   /// The gate's support is released in steps of this fraction of its
-  /// reaction, halved where Newton fails, down to min_release_step; a
-  /// failed step that is a mechanism ends the release at that F at once.
+  /// reaction, halved where Newton fails, down to min_release_step; the
+  /// release at an F ends when the last step (to no support) is a
+  /// mechanism from two supports.
   double release_step = 0.25;
   double min_release_step = 1.0 / 64;
   /// psi = phi in the release and the search ([opening] flow_rule).

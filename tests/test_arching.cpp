@@ -324,13 +324,14 @@ TEST(Arching, NearTheLimitNewtonReachesTheEquilibriaBacktrackingStoppedShortOf)
   EXPECT_LE(A.F_hi, 0.82);  // 0.801 at cap 600 (Jenike's plateau k c1 ff = 0.73, docs/model.md 15)
   EXPECT_LE(A.search.steps, 20); // 8 measured
   // What a step at Newton's cap buys nothing for is not tried: the release
-  // at F = 1 ends at its first mechanism (it tried 4 more, smaller release
-  // steps, all at the cap), and the bracket's upper end, last tried from
-  // the final F_lo, is not tried again from there (an identical attempt).
+  // at F = 1 ends when the step to no support is a mechanism from a second
+  // support (it tried 3 more, each from half the last support, all at the
+  // cap), and the bracket's upper end, last tried from the final F_lo, is
+  // not tried again from there (an identical attempt).
   int release_failures = 0;
   for (const std::string& line : A.gate_release_log)
     release_failures += line.find("no convergence") != std::string::npos;
-  EXPECT_EQ(release_failures, 1);
+  EXPECT_EQ(release_failures, 2);
   ASSERT_GE(A.search.log.size(), 2u);
   EXPECT_NE(A.search.log.back(), A.search.log[A.search.log.size() - 2]);
 }

@@ -139,6 +139,7 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
   double lo = start, hi = INFINITY, dp = step;
   enum Outcome { converged, beyond, unclassified };
   bool last_solver_error = false; // the last attempt: NaN or a failed linear solve
+  double last_failed = NAN;       // the parameter of the last attempt that did not converge
   std::vector<std::pair<double, double>> path; // (p, compliance ratio) of converged steps
   auto attempt = [&](double p) -> Outcome
   {
@@ -161,6 +162,8 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     else
       o = unclassified;
     last_solver_error = rep.non_finite or (rep.linear_solver_failed and !rep.ill_conditioned);
+    if (o != converged)
+      last_failed = p;
     std::ostringstream line;
     line << "p = " << p << ": "
          << (o == converged ? "converged" : o == beyond ? "NO EQUILIBRIUM" : "solver failure")
@@ -200,12 +203,14 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
   // The bracket's upper end and how it was judged: the outcome of its last
   // attempt, and the lo that attempt started from (a trial that substeps
   // moves lo first, so its last attempt is always from the lo it returns).
+  // The end is where that attempt was made: a trial of p whose half step
+  // fails is judged at the half step.
   Outcome hi_outcome = unclassified;
   bool hi_solver_error = false;
   double hi_from = NAN;
-  auto set_hi = [&](double p, Outcome o)
+  auto set_hi = [&](Outcome o)
   {
-    hi = p;
+    hi = last_failed;
     hi_outcome = o;
     hi_solver_error = last_solver_error;
     hi_from = lo;
@@ -218,13 +223,13 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     if (o == converged)
       lo = target;
     else if (o == beyond)
-      set_hi(target, o);
+      set_hi(o);
     else if (std::isinf(hi) and dp > crit.relative_bracket * lo)
       dp *= 0.5; // a solver failure before any collapse: smaller increments
     else
     {
       ++R.unclassified; // conservative: treated as beyond, but counted
-      set_hi(target, o);
+      set_hi(o);
     }
     if (R.steps > 200)
       throw std::runtime_error("find_collapse: no bracket after 200 steps");
@@ -244,7 +249,7 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     {
       if (o == unclassified)
         ++R.unclassified;
-      set_hi(hi, o);
+      set_hi(o);
       break;
     }
     ++R.false_brackets;
@@ -261,7 +266,7 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
       {
         if (o2 == unclassified)
           ++R.unclassified;
-        set_hi(target, o2);
+        set_hi(o2);
       }
       if (R.steps > 300)
         throw std::runtime_error("find_collapse: no bracket after 300 steps");

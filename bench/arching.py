@@ -179,6 +179,32 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
     return row
 
 
+def carried_over():
+    """The rows of the results file already written, by tag: an --only run
+    keeps the rest of the table (their F(B) curves are not in the csv, so
+    the plot shows those rows as points only)."""
+    path = RESULTS / f"{STEM}.csv"
+    if not path.exists():
+        return {}
+    rows = {}
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            if not r["series"]:
+                continue  # an error row
+            m = re.match(r"^(.*) \((\w+)\)$", r["series"])
+            series, walls = (m.group(1), m.group(2)) if m else (r["series"], None)
+            row = {k: (float(v) if v not in ("", None) else None) for k, v in r.items()
+                   if k not in ("series", "consolidation", "mesh", "reason")}
+            row.update(series=r["series"], consolidation=r["consolidation"], mesh=r["mesh"],
+                       reason=r["reason"], carried=True, bracketed=row["B_crit"] is not None)
+            row["cells"] = int(row["cells"]) if row["cells"] is not None else None
+            row["trials"] = int(row["trials"])
+            row["tag"] = tag_of(series, row["c"], r["mesh"], row["straight"], row["E_factor"],
+                                r["consolidation"], walls)
+            rows[row["tag"]] = row
+    return rows
+
+
 def plan(quick):
     jobs = []
     meshes = ["M1"] if quick else ["M1", "M2", "M3"]
@@ -227,7 +253,9 @@ def write_results(rows):
              "Two runs at a time on 2 cores (seconds are wall time of the trials). "
              + (f"Newton's cap per collapse step: {NEWTON_CAP} iterations "
                 "([opening] newton_max_iterations)." if NEWTON_CAP else
-                "Newton's cap per collapse step: the case's [opening] newton_max_iterations."),
+                "Newton's cap per collapse step: the case's [opening] newton_max_iterations.")
+             + (" Rows marked (kept) were not re-run by the last invocation (`--only`): "
+                "they are the results file's." if any(r.get("carried") for r in rows) else ""),
              "",
              "| series | c (Pa) | mesh | cells | straight (m) | E | B_crit (mm) | B_arch (mm) "
              "| B_crit / B_arch | rho outlet | half angle | trials | s |",
@@ -244,7 +272,7 @@ def write_results(rows):
             f"| {r['series']} | {r['c']:g} | {r['mesh']} | {f(r['cells'], 'd')} | "
             f"{r['straight']:g} | x{r['E_factor']:g} | {Bc} | {Ba} | {f(r.get('ratio'), '.3f')} | "
             f"{f(r.get('rho_outlet'), '.0f')} | {f(r.get('half_angle'), '.1f')} | "
-            f"{r['trials']} | {r['seconds']:.0f} |"
+            f"{r['trials']} | {r['seconds']:.0f}{' (kept)' if r.get('carried') else ''} |"
             + ("" if r["bracketed"] else f" not bracketed: {r['reason']}"))
     # Mesh convergence: the two finest meshes of each shallow series.
     lines += ["", "Mesh convergence (shallow bin): B_crit on the two finest meshes", ""]
@@ -334,7 +362,9 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--reuse", action="store_true",
                     help="keep the bracketed searches of an earlier run (bench/runs/arching)")
-    ap.add_argument("--only", default="", help="run only the jobs whose tag contains this")
+    ap.add_argument("--only", default="",
+                    help="run only the jobs whose tag contains one of these (comma-separated); "
+                         "the other rows are kept from the results file already written")
     ap.add_argument("--report-only", action="store_true",
                     help="no runs: the tables and plot from bench/runs/arching")
     ap.add_argument("--newton-cap", type=int, default=None,
@@ -349,9 +379,14 @@ def main():
         NEWTON_CAP, STEM = a.newton_cap, f"arching_cap{a.newton_cap}"
         RUNS = RUNS.parent / STEM
     jobs = plan(a.quick)
+    carried = {}
     if a.only:
-        jobs = [j for j in jobs if a.only in tag_of(*j)]
-    print(f"arching: {len(jobs)} critical-outlet searches, {a.jobs} at a time", flush=True)
+        keys = [k for k in a.only.split(",") if k]
+        carried = {t: r for t, r in carried_over().items()
+                   if not any(k in t for k in keys)}
+        jobs = [j for j in jobs if any(k in tag_of(*j) for k in keys)]
+    print(f"arching: {len(jobs)} critical-outlet searches, {a.jobs} at a time"
+          + (f"; {len(carried)} rows kept from {STEM}.csv" if carried else ""), flush=True)
 
     def run(spec):
         r = job(a.hopper, *spec)
@@ -363,10 +398,13 @@ def main():
         return r
 
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        rows = list(pool.map(run, jobs))
+        done = {r["tag"]: r for r in pool.map(run, jobs)}
+    # In the plan's order, the kept rows where they were.
+    rows = [done.get(tag_of(*j)) or carried.get(tag_of(*j)) for j in plan(a.quick)]
+    rows = [r for r in rows if r is not None]
     write_results(rows)
     print(f"wrote {RESULTS / (STEM + '.md')}")
-    return 0 if all(r.get("bracketed") for r in rows) else 1
+    return 0 if all(r.get("bracketed") for r in done.values()) else 1
 
 
 if __name__ == "__main__":

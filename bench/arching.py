@@ -194,11 +194,13 @@ def carried_over():
             m = re.match(r"^(.*) \((\w+)\)$", r["series"])
             series, walls = (m.group(1), m.group(2)) if m else (r["series"], None)
             row = {k: (float(v) if v not in ("", None) else None) for k, v in r.items()
-                   if k not in ("series", "consolidation", "mesh", "reason")}
+                   if k not in ("series", "consolidation", "mesh", "reason", "F_of_B")}
             row.update(series=r["series"], consolidation=r["consolidation"], mesh=r["mesh"],
                        reason=r["reason"], carried=True, bracketed=row["B_crit"] is not None)
             row["cells"] = int(row["cells"]) if row["cells"] is not None else None
             row["trials"] = int(row["trials"])
+            if r.get("F_of_B"):
+                row["F_of_B"] = [tuple(p) for p in json.loads(r["F_of_B"])]
             row["tag"] = tag_of(series, row["c"], r["mesh"], row["straight"], row["E_factor"],
                                 r["consolidation"], walls)
             rows[row["tag"]] = row
@@ -238,12 +240,12 @@ def write_results(rows):
     RESULTS.mkdir(parents=True, exist_ok=True)
     keys = ["series", "c", "consolidation", "mesh", "cells", "straight", "E_factor", "B_crit",
             "B_arch", "ratio", "rho_outlet", "cohesion_outlet", "H", "half_angle",
-            "jenike_B_min", "jenike_own_law_B_min", "trials", "seconds", "reason"]
+            "jenike_B_min", "jenike_own_law_B_min", "trials", "seconds", "reason", "F_of_B"]
     with open(RESULTS / f"{STEM}.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         for r in rows:
-            w.writerow(r)
+            w.writerow({**r, "F_of_B": json.dumps(r["F_of_B"]) if r.get("F_of_B") else ""})
     lines = ["# Critical outlet width by collapse analysis against arch theory",
              "",
              "`python3 bench/arching.py` (docs/model.md section 15). Uniform cohesion c "
@@ -305,7 +307,8 @@ def write_results(rows):
             f"| {r['consolidation']} | {r['mesh']} | {r['cells']} | {1e3 * r['B_crit']:.1f} | "
             f"{r['cohesion_outlet']:.0f} | {1e3 * r['B_arch']:.1f} | "
             f"{f(jb and 1e3 * jb, '.1f')} | {f(r['jenike_own_law_B_min'] and 1e3 * r['jenike_own_law_B_min'], '.1f')} | "
-            f"{f(jb and r['B_crit'] / jb, '.2f')} | {r['trials']} | {r['seconds']:.0f} |")
+            f"{f(jb and r['B_crit'] / jb, '.2f')} | {r['trials']} | {r['seconds']:.0f}"
+            f"{' (kept)' if r.get('carried') else ''} |")
     (RESULTS / f"{STEM}.md").write_text("\n".join(lines) + "\n")
     plot(rows)
 
@@ -333,7 +336,10 @@ def plot(rows):
     ax.axhline(1, color="k", lw=0.8)
     ax.set_xlabel("outlet width B (mm)")
     ax.set_ylabel("factor of safety F")
-    ax.set_title("F(B) of the collapse analysis")
+    ax.set_title("F(B) of the collapse analysis"
+                 + (" (rows kept without their trials: not drawn)"
+                    if any(r.get("carried") and "F_of_B" not in r for r in rows) else ""),
+                 fontsize=9)
     ax.legend(fontsize=6, ncol=2)
     ax = axes[1]
     for series, mk in (("shallow", "o"), ("full", "s"), ("E x 10", "^"), ("overburden", "D"),

@@ -279,8 +279,9 @@ TEST(Arching, AFailedFactorisationDoesNotEndTheAnalysis)
   // failed preconditioner, every later solve failed in 0 Newton iterations,
   // down to F_min, and F was "below 0.1". Now it is bracketed. (With the
   // residual line search, on whose path the failed factorisation lies; the
-  // directional one does not meet it here. Since a mechanism ends the
-  // release at once, the failure is met in the search, at F = 0.78.)
+  // directional one does not meet it here. Since the release stops at a
+  // repeated mechanism, the failure can lie in the search, as now at
+  // F = 0.78: both logs are read.)
   Case cs = shallow_bin(250.0);
   cs.walls.friction_angle = 25.0;
   CollapseSettings residual_line_search;

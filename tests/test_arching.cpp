@@ -279,8 +279,8 @@ TEST(Arching, AFailedFactorisationDoesNotEndTheAnalysis)
   // failed preconditioner, every later solve failed in 0 Newton iterations,
   // down to F_min, and F was "below 0.1". Now it is bracketed. (With the
   // residual line search, on whose path the failed factorisation lies; the
-  // directional one does not meet it here. Since the release stops at a
-  // repeated mechanism, the failure can lie in the search, as now at
+  // directional one does not meet it here. Where the release stops depends
+  // on its rules; the failure is met in it and again in the search, at
   // F = 0.78: both logs are read.)
   Case cs = shallow_bin(250.0);
   cs.walls.friction_angle = 25.0;

@@ -181,8 +181,8 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
 
 def carried_over():
     """The rows of the results file already written, by tag: an --only run
-    keeps the rest of the table (their F(B) curves are not in the csv, so
-    the plot shows those rows as points only)."""
+    keeps the rest of the table. Their F(B) curves come from the csv's
+    F_of_B column; a csv written before it had one gives points only."""
     path = RESULTS / f"{STEM}.csv"
     if not path.exists():
         return {}

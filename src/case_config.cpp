@@ -200,7 +200,7 @@ Case read_case(const std::filesystem::path& file)
       = op.number("mass_flow_wall_fraction", 0.5, Range{0.0, 1.0, true, false});
   c.opening.mass_flow_fallen_fraction
       = op.number("mass_flow_fallen_fraction", 0.9, Range{0.0, 1.0, true, false});
-  c.opening.marginal_factor = op.number("marginal_factor", 1.05, Range::closed(1.0, 10.0));
+  c.opening.marginal_factor = op.number("marginal_factor", kMarginalFactor, Range::closed(1.0, 10.0));
   op.finish();
 
   TableReader o = top.table("output");

@@ -20,6 +20,10 @@ namespace hopper
 /// case 1 (flow consolidation, 40/10 mm) F is 0.745 / 0.783 / 0.791 /
 /// 0.799 / 0.799 at 40 / 80 / 150 / 300 / 600 (docs/numerics.md).
 inline constexpr int kCollapseNewtonCap = 150;
+/// [opening] marginal_factor's default: an arch whose bracket ends at or
+/// below it is reported at the margin (the model's own error of F = 1:
+/// Newton's cap ~1 %, the mesh ~2.5 %, a later round's 5 % bracket).
+inline constexpr double kMarginalFactor = 1.05;
 
 /// Powder laws (docs/model.md section 3); stresses in Pa, densities in kg/m^3.
 struct Material
@@ -183,7 +187,7 @@ struct OpeningSettings
   double mass_flow_fallen_fraction;
   /// Collapse: an arch with no equilibrium at or below this F is reported
   /// at the margin (CollapseSettings::marginal_factor).
-  double marginal_factor = 1.05;
+  double marginal_factor = kMarginalFactor;
 };
 
 struct OutputSettings

@@ -33,10 +33,11 @@ struct CollapseSettings
   double step = 0.25;              // first increments of F above the start
   /// The gate's support is released in steps of this fraction of its
   /// reaction, halved where Newton fails, down to min_release_step; the
-  /// release at an F ends when the last step (to no support) is a
-  /// mechanism from two supports.
+  /// release at an F ends when the last step (to no support) has been a
+  /// mechanism from release_mechanisms different supports.
   double release_step = 0.25;
   double min_release_step = 1.0 / 64;
+  int release_mechanisms = 2;
   /// psi = phi in the release and the search ([opening] flow_rule).
   bool associated = true;
   /// The Newton damping of the release and the search ([opening]
@@ -62,10 +63,8 @@ struct CollapseSettings
   /// an arch or a rat-hole ([opening] mass_flow_fallen_fraction).
   double emptied_fraction = 0.9;
   /// An arch whose bracket ends (no equilibrium) at or below this F is
-  /// reported at the margin ([opening] marginal_factor): within the model's
-  /// own error of F = 1 (Newton's cap ~1 %, the mesh ~2.5 %, a later
-  /// round's 5 % bracket).
-  double marginal_factor = 1.05;
+  /// reported at the margin ([opening] marginal_factor, kMarginalFactor).
+  double marginal_factor = kMarginalFactor;
   plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
 };
 
@@ -98,7 +97,7 @@ struct CollapseAnalysis
   /// lower bound that depends on both (docs/numerics.md).
   int newton_max_iterations = 0;
   bool retry_stalled_steps = false;
-  double marginal_factor = 1.05;   // CollapseSettings::marginal_factor
+  double marginal_factor = kMarginalFactor; // CollapseSettings::marginal_factor
   double gate_release_seconds = 0;
   std::vector<std::string> gate_release_log; // one line per strength factor tried
   /// The displacement increment of the last step beyond collapse (from the

@@ -332,7 +332,7 @@ TEST(Arching, NearTheLimitNewtonReachesTheEquilibriaBacktrackingStoppedShortOf)
   int release_failures = 0;
   for (const std::string& line : A.gate_release_log)
     release_failures += line.find("no convergence") != std::string::npos;
-  EXPECT_EQ(release_failures, 2);
+  EXPECT_EQ(release_failures, CollapseSettings{}.release_mechanisms); // 2
   ASSERT_GE(A.search.log.size(), 2u);
   EXPECT_NE(A.search.log.back(), A.search.log[A.search.log.size() - 2]);
 }

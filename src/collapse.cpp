@@ -241,13 +241,13 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
       model.set_gate_support(fraction);
       // The last step, to no support, was a mechanism from
       // release_mechanisms (2) supports: the powder does not stand at this
-      // F without the gate.
-      // More, smaller steps towards it would only find how much support
-      // it needs, which the search does not use, at Newton's cap each
-      // (case 1: 3 more failures, a third of the run). A mechanism on the
-      // way, with support left, is not trusted: the unconverged iterate of
-      // a large step can wander (a chart point failed at support 0.75 and
-      // stood, F 1.01, with smaller steps).
+      // F without the gate. More, smaller steps towards it would only find
+      // how much support it needs, which the search does not use, at
+      // Newton's cap each (case 1: 3 more failures, a third of the run).
+      // One such mechanism is not trusted: the unconverged iterate of a
+      // large step can wander (a chart point, 30 deg / 40 mm, failed the
+      // step to no support from 0.25, then took it from 0.125 and stood,
+      // F 1.01). A mechanism with support left only halves the step.
       if (collapses and next == 0.0
           and ++full_release_mechanisms >= settings.release_mechanisms)
         return false;

@@ -106,8 +106,16 @@ def main(chart_dir):
         F = p.get("factor_of_safety")
         if F is not None:
             txt = (">=" if p.get("factor_of_safety_is_lower_bound") else "") + f"{F:.2f}"
+            if f"{F:.2f}" == "1.00":
+                # At the margin two digits hide the answer: the bracket
+                # (equilibrium at its lower end) where it straddles 1, else
+                # three digits.
+                lo, hi = p.get("factor_of_safety_bracket") or (None, None)
+                txt = (f"{lo:.3f}-{hi:.3f}" if lo is not None and lo < 1 <= hi
+                       else txt[:-4] + f"{F:.3f}")
             ax.annotate(txt, (p["half_angle_deg"], 1e3 * p["outlet_width"]),
-                        xytext=(5, 3), textcoords="offset points", fontsize=7)
+                        xytext=(5, -9) if p.get("confirmation") else (5, 3),
+                        textcoords="offset points", fontsize=7)
 
     ax.set_xlabel("half angle of the converging section alpha (deg)")
     ax.set_ylabel("outlet width B (mm)")
@@ -116,7 +124,8 @@ def main(chart_dir):
     ax.set_title(f"{chart.get('title', '')}\ndesign chart: wall friction "
                  f"{chart['wall_friction_angle_deg']:g} deg, consolidation "
                  f"\"{chart['consolidation']}\", {len(points)} runs, {chart['seconds']:.0f} s on "
-                 f"{chart['mpi_ranks']} rank(s); labels: F (>= a lower bound)", fontsize=9)
+                 f"{chart['mpi_ranks']} rank(s)\nlabels: F (>= a lower bound; lo-hi: the bracket "
+                 "where it straddles 1)", fontsize=9)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2,
               framealpha=0.9)
     fig.tight_layout()

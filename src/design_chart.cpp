@@ -78,6 +78,14 @@ nlohmann::json run_point(const Case& base, const Point& p, const fs::path& out,
     const double F = first_round_factor(a, bound);
     j["factor_of_safety"] = std::isfinite(F) ? nlohmann::json(F) : nlohmann::json();
     j["factor_of_safety_is_lower_bound"] = bound;
+    // The first round's bracket (equilibrium at its lower end, none at its
+    // upper): the plot tells a point that collapses at F ~ 1 from one that
+    // stands.
+    const bool later = !a.rounds_before.empty();
+    const double lo = later ? a.rounds_before.front().F_lo : a.F_lo;
+    const double hi = later ? a.rounds_before.front().F_hi : a.F_hi;
+    if (std::isfinite(F) and !bound)
+      j["factor_of_safety_bracket"] = {lo, hi};
     j["outcome"] = v.outcome;
     j["why"] = v.why;
     j["mechanism_pattern"] = a.mechanism.found ? a.mechanism.pattern : "";

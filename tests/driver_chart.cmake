@@ -60,6 +60,16 @@ foreach(i RANGE ${last})
     message(FATAL_ERROR "point ${i}: the chart says F = ${F} in ${rounds} rounds, its run "
                         "${runF} in ${runRounds}")
   endif()
+  # Its bracket (which the plot reads at the margin) holds F: equilibrium at
+  # its lower end, F the midpoint.
+  string(JSON bound GET "${json_serial}" points ${i} factor_of_safety_is_lower_bound)
+  if(NOT bound)
+    string(JSON lo GET "${json_serial}" points ${i} factor_of_safety_bracket 0)
+    string(JSON hi GET "${json_serial}" points ${i} factor_of_safety_bracket 1)
+    if(lo GREATER F OR hi LESS F OR NOT lo LESS hi)
+      message(FATAL_ERROR "point ${i}: F = ${F} outside its bracket [${lo}, ${hi}]")
+    endif()
+  endif()
   # It records the Newton cap and retry that bound its F (cases/case1_collapse.toml's).
   string(JSON cap GET "${summary}" opening collapse newton_max_iterations)
   string(JSON retried GET "${summary}" opening collapse stalled_steps_retried)

@@ -1,4 +1,5 @@
 #include "filling.h"
+#include "plasticity/material_points.h"
 #include "powder_laws.h"
 
 #include <dolfinx/common/Timer.h>
@@ -31,6 +32,81 @@ std::string wall_hint(const WallSettings& walls, const Material& material)
                        "a wall rougher than the powder)",
                        mu, material.m);
   return "";
+}
+
+/// Steps of the layer's weight tried where it fails at once: 2, 4, 8.
+constexpr int kLayerHalvings = 3;
+
+/// The equilibrium of the layer just placed, at its whole weight. Where
+/// Newton fails (elastoplastic: from the last state and from the elastic
+/// predictor), the weight not yet carried, (1 - carried) of the layer's, is
+/// applied in 2, 4, 8 committed steps (the placed cells' density scaled),
+/// each from the equilibrium of the last: plasticity is incremental, and a
+/// smaller increment changes fewer points' state at once. A failed series
+/// is undone before the next, finer one.
+NewtonReport solve_layer(HopperModel& model, LinearSolver& solver, const NewtonSettings& newton,
+                         const std::vector<std::int32_t>& placed, double& carried,
+                         int& weight_steps)
+{
+  const auto u = model.displacement()->x()->mutable_array();
+  const std::vector<T> u_start(u.begin(), u.end());
+  NewtonReport r = model.solve(solver, newton);
+  if (r.converged or !model.plastic() or !newton.fallbacks or r.non_finite)
+    return r;
+  const plasticity::MaterialPoints::Committed start = model.points().committed();
+  MaterialState& m = model.material();
+  std::vector<double> rho(placed.size());
+  for (std::size_t i = 0; i < placed.size(); ++i)
+    rho[i] = m.value(m.rho(), placed[i]);
+  auto scale = [&](double f)
+  {
+    for (std::size_t i = 0; i < placed.size(); ++i)
+      m.set_density(placed[i], f * rho[i]);
+  };
+  auto undo = [&]
+  {
+    model.points().restore(start);
+    std::copy(u_start.begin(), u_start.end(), u.begin());
+    model.refresh_state();
+  };
+  int iterations = r.iterations;
+  const double carried_start = carried;
+  std::string why = r.message;
+  for (int h = 1; h <= kLayerHalvings; ++h)
+  {
+    const int steps = 1 << h;
+    undo();
+    carried = carried_start;
+    bool ok = true;
+    for (int j = 1; j <= steps and ok; ++j)
+    {
+      const double f = carried_start + (1 - carried_start) * j / steps;
+      scale(f);
+      r = model.solve(solver, newton);
+      iterations += r.iterations;
+      ok = r.converged;
+      if (ok and j < steps)
+      {
+        model.commit_state();
+        carried = f;
+      }
+      else if (!ok)
+        why += fmt::format("; in {} steps of its weight, step {} did not converge", steps, j);
+    }
+    scale(1.0);
+    if (ok)
+    {
+      r.iterations = iterations;
+      r.message = fmt::format("converged with the layer's weight in {} steps", steps);
+      weight_steps = std::max(weight_steps, steps);
+      return r;
+    }
+  }
+  undo(); // the state is the last layer's again
+  carried = carried_start;
+  r.iterations = iterations;
+  r.message = why;
+  return r;
 }
 } // namespace
 
@@ -72,7 +148,8 @@ nlohmann::json to_json(const LayerRecord& r)
   if (std::isfinite(r.max_yield_excess))
     j["plasticity"] = {{"max_yield_excess", r.max_yield_excess},
                        {"yielding_fraction", r.yielding_fraction},
-                       {"yielded_fraction", r.yielded_fraction}};
+                       {"yielded_fraction", r.yielded_fraction},
+                       {"weight_steps", r.weight_steps}};
   return j;
 }
 
@@ -98,6 +175,10 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
   }
   auto set_cell = [&](std::int32_t cell, double rho, double E)
   { model.material().set_cell(cell, rho, E); };
+  // Elastoplastic: the fraction of the new layer's weight that the
+  // committed state carries (less than 1 only after the layer had to be
+  // placed in steps, solve_layer).
+  double carried = 0;
   for (int k = 0; k < f.layers; ++k)
   {
     const auto start = std::chrono::steady_clock::now();
@@ -126,6 +207,7 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
     if (model.plastic())
       model.place_cells(placed); // stress free on the powder below
     laws.restart();
+    carried = 0;
 
     LayerRecord rec;
     rec.layer = k + 1;
@@ -141,8 +223,9 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
       if (model.plastic())
         model.set_plastic_parameters(it == 1);
       // (A failed plastic solve is restarted from its elastic predictor
-      // inside HopperModel::solve.)
-      const NewtonReport r = model.solve(solver, newton);
+      // inside HopperModel::solve, then placed in steps of its weight.)
+      const NewtonReport r
+          = solve_layer(model, solver, newton, placed, carried, rec.weight_steps);
       rec.newton_iterations.push_back(r.iterations);
       if (!r.converged)
       {

@@ -48,6 +48,9 @@ struct LayerRecord
   double max_yield_excess = NAN;     // committed state, relative (round-off)
   double yielding_fraction = NAN;    // material points that yielded in this step
   double yielded_fraction = NAN;     // ... that have yielded in any step
+  /// The most steps of its weight the layer was placed in (1: at once;
+  /// 2, 4, 8 where Newton failed at once).
+  int weight_steps = 1;
 };
 
 /// What the filling did, layer by layer.

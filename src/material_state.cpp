@@ -48,6 +48,11 @@ void MaterialState::set_cell(std::int32_t cell, double rho, double E)
   _Ey->x()->mutable_array()[d] = E;
 }
 
+void MaterialState::set_density(std::int32_t cell, double rho)
+{
+  _rho->x()->mutable_array()[dof(cell)] = rho;
+}
+
 void MaterialState::set_moduli(std::int32_t cell, double Ex, double Ey)
 {
   const std::int32_t d = dof(cell);

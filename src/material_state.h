@@ -38,6 +38,8 @@ public:
   void set_uniform(double rho, double E);
   /// One cell (local index): density rho, Ex = Ey = E.
   void set_cell(std::int32_t cell, double rho, double E);
+  /// The density alone (a layer placed in steps of its weight).
+  void set_density(std::int32_t cell, double rho);
   /// One cell's moduli (local index), e.g. an anisotropic state.
   void set_moduli(std::int32_t cell, double Ex, double Ey);
   /// One cell's history (local index): s1_hist and cohesion.

@@ -148,3 +148,43 @@ TEST(PlasticFilling, Case1FilledStateIsAdmissibleAndInEquilibrium)
   EXPECT_GT(f.layers.back().yielded_fraction, 0.0);
   EXPECT_LT(f.layers.back().yielded_fraction, 0.5);
 }
+
+TEST(PlasticFilling, ALayerThatFailsAtOnceIsPlacedInStepsOfItsWeight)
+{
+  // Case 1's collapse case between rigid (fixed) walls on the coarse mesh:
+  // Newton does not converge for layer 5 at its whole weight, from the last
+  // state nor from the elastic predictor (it did not fill before the
+  // steps). Placed in steps of its weight, every layer is an admissible
+  // equilibrium, and the steps leave no scaled density behind: the weight
+  // the supports carry is that of the powder at its own densities.
+  Case c = read_case(test::source("cases/case1_collapse.toml"));
+  c.mesh.size_bulk = 0.04;
+  c.mesh.size_outlet = c.mesh.size_transition = 0.01;
+  c.walls.condition = WallCondition::fixed;
+  c.opening.enabled = false;
+  HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, c, "plastic_fixed_walls");
+  LinearSolver solver(MPI_COMM_WORLD, "pf_", test::direct_solver_options());
+  HopperModel model(hm, c);
+  const FillingResult f = test::fill(model, solver, c);
+  ASSERT_EQ(f.layers.size(), static_cast<std::size_t>(c.filling.layers));
+  int stepped = 0;
+  for (const LayerRecord& l : f.layers)
+  {
+    EXPECT_LT(l.max_yield_excess, 1e-9) << "layer " << l.layer;
+    EXPECT_LT(l.reactions.vertical_imbalance(), 1e-8) << "layer " << l.layer;
+    stepped += l.weight_steps > 1;
+  }
+  EXPECT_GE(stepped, 1) << "no layer needed steps: the test no longer tests them";
+  double weight = 0;
+  const MaterialState& m = model.material();
+  const std::int32_t owned = model.mesh()->topology().index_map(2)->size_local();
+  for (std::int32_t cell : model.powder_cells())
+    if (cell < owned)
+      weight += m.value(m.rho(), cell) * cell_shape(*model.mesh(), cell).area;
+  MPI_Allreduce(MPI_IN_PLACE, &weight, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  weight *= c.model.gravity;
+  // (The reactions are those of the last solve; the densities moved on by
+  // the last update of the laws, within the fixed point's tolerance: 8e-5
+  // measured. Half a layer's weight left scaled would be ~5 %.)
+  EXPECT_NEAR(f.layers.back().reactions.weight, weight, 1e-3 * weight);
+}

@@ -51,7 +51,10 @@ NewtonReport solve_layer(HopperModel& model, LinearSolver& solver, const NewtonS
   const auto u = model.displacement()->x()->mutable_array();
   const std::vector<T> u_start(u.begin(), u.end());
   NewtonReport r = model.solve(solver, newton);
-  if (r.converged or !model.plastic() or !newton.fallbacks or r.non_finite)
+  // (Elastic solves, the fixed point's first iterate included, have no
+  // path to split: their failures are friction's, HopperModel::solve.)
+  if (r.converged or !model.plastic() or model.points().elastic() or !newton.fallbacks
+      or r.non_finite)
     return r;
   const plasticity::MaterialPoints::Committed start = model.points().committed();
   MaterialState& m = model.material();

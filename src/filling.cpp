@@ -178,10 +178,6 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
   }
   auto set_cell = [&](std::int32_t cell, double rho, double E)
   { model.material().set_cell(cell, rho, E); };
-  // Elastoplastic: the fraction of the new layer's weight that the
-  // committed state carries (less than 1 only after the layer had to be
-  // placed in steps, solve_layer).
-  double carried = 0;
   for (int k = 0; k < f.layers; ++k)
   {
     const auto start = std::chrono::steady_clock::now();
@@ -210,7 +206,10 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
     if (model.plastic())
       model.place_cells(placed); // stress free on the powder below
     laws.restart();
-    carried = 0;
+    // The fraction of the new layer's weight that the committed state
+    // carries: 0, until the layer has had to be placed in steps of its
+    // weight (solve_layer), then the last committed step's.
+    double carried = 0;
 
     LayerRecord rec;
     rec.layer = k + 1;

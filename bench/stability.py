@@ -30,6 +30,19 @@ CASE = ROOT / "cases" / "case1.toml"
 COARSE = "[mesh]\nsize_bulk = 0.02\nsize_outlet = 0.005\nsize_transition = 0.005\n"
 
 
+def run_hopper(hopper, case, out, timeout):
+    """`hopper run` on one core: (exit code, seconds, summary.json or None,
+    the last line it wrote to stderr)."""
+    start = time.time()
+    p = subprocess.run([str(hopper), "run", str(case), "--out", str(out)],
+                       env=dict(os.environ, OMP_NUM_THREADS="1"), capture_output=True, text=True,
+                       timeout=timeout)
+    seconds = round(time.time() - start, 1)
+    summary = out / "summary.json"
+    s = json.loads(summary.read_text()) if p.returncode == 0 and summary.exists() else None
+    return p.returncode, seconds, s, (p.stderr.strip().splitlines() or ["?"])[-1]
+
+
 def sweep():
     s = []
     for g in [1, 10, 1e2, 1e3, 1e4, 1e5, 1e6]:
@@ -106,15 +119,9 @@ def run_collapse(hopper, name, edits, material):
              else edits + first_round)
     text += body + edits + "[output]\nplots = false\n"
     case.write_text(text)
-    out = RUNS / slug
-    start = time.time()
-    p = subprocess.run([str(hopper), "run", str(case), "--out", str(out)],
-                       env=dict(os.environ, OMP_NUM_THREADS="1"), capture_output=True, text=True,
-                       timeout=3600)
-    row = {"name": name, "exit": p.returncode, "seconds": round(time.time() - start, 1)}
-    summary_file = out / "summary.json"
-    if p.returncode == 0 and summary_file.exists():
-        s = json.loads(summary_file.read_text())
+    code, seconds, s, last = run_hopper(hopper, case, RUNS / slug, 3600)
+    row = {"name": name, "exit": code, "seconds": seconds}
+    if s is not None:
         c = s["opening"]["collapse"]
         first = c.get("first_round", {})
         steps = [st.get("plasticity", {}).get("weight_steps", 1) for st in s["steps"]]
@@ -130,7 +137,7 @@ def run_collapse(hopper, name, edits, material):
                     "verdict": s["verdict"]["outcome"]})
     else:
         # (400 characters: the filling's hint on the walls comes last)
-        row.update({"complete": False, "message": (p.stderr.strip().splitlines() or ["?"])[-1][:400]})
+        row.update({"complete": False, "message": last[:400]})
     print(row, flush=True)
     return row
 
@@ -184,17 +191,9 @@ def run(hopper, name, edits, nu=None):
     body = COARSE if not (edits and edits.startswith("[mesh]")) else ""
     text += body + (edits or "") + "[output]\nplots = false\n"
     case.write_text(text)
-    out = RUNS / slug
-    start = time.time()
-    p = subprocess.run([str(hopper), "run", str(case), "--out", str(out)],
-                       env=dict(os.environ, OMP_NUM_THREADS="1"), capture_output=True, text=True,
-                       timeout=1800)
-    seconds = time.time() - start
-    row = {"name": name, "exit": p.returncode, "seconds": round(seconds, 1)}
-    summary_file = out / "summary.json"
-    if p.returncode == 0 and summary_file.exists():
-        text = summary_file.read_text()
-        s = json.loads(text)
+    code, seconds, s, last = run_hopper(hopper, case, RUNS / slug, 1800)
+    row = {"name": name, "exit": code, "seconds": seconds}
+    if s is not None:
         newton = [n for st in s["steps"] for n in st["newton_iterations"]]
         # nlohmann::json writes NaN and Inf as null.
         values = [v for k in ("density_range", "Ex_range", "Ey_range", "s1_hist_range")
@@ -208,7 +207,7 @@ def run(hopper, name, edits, nu=None):
                     "verdict": s["verdict"]["outcome"],
                     "fallen": round(s["verdict"]["evidence"]["fallen_fraction"], 3)})
     else:
-        row.update({"complete": False, "message": (p.stderr.strip().splitlines() or ["?"])[-1][:200]})
+        row.update({"complete": False, "message": last[:200]})
     print(row, flush=True)
     return row
 

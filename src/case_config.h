@@ -179,6 +179,9 @@ struct OpeningSettings
   /// Collapse: analyses in rounds, the collapsed dome or channel fallen
   /// out before the next (1: the first collapse decides; collapse.h).
   int max_rounds = 10;
+  /// Collapse: where it stands, cells at the tension cut-off on the
+  /// cavity's surface tear off (CollapseSettings::tearing).
+  bool tearing = true;
   int output_every;          // XDMF every n-th cascade step (the last always)
   // Verdict "mass flow" when the failure reached the transition and at least
   // this fraction of the converging-wall cells fell, or this much of the

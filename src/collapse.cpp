@@ -1,6 +1,8 @@
 #include "collapse.h"
 
 #include "cascade.h"
+#include "filling.h"
+#include "tags.h"
 
 #include <dolfinx/common/Timer.h>
 #include <fmt/format.h>
@@ -18,6 +20,24 @@ double max_over_ranks(MPI_Comm comm, double x)
   double y = 0;
   MPI_Allreduce(&x, &y, 1, MPI_DOUBLE, MPI_MAX, comm);
   return y;
+}
+
+/// Whether any of the local `cells` (of any rank) has a facet tagged `tag`.
+bool touches_boundary(const HopperModel& model, std::span<const std::int32_t> cells, int tag)
+{
+  const auto& topology = model.mesh()->topology();
+  auto tags = model.boundary();
+  std::vector<char> tagged(topology.index_map(1)->size_local() + topology.index_map(1)->num_ghosts(), 0);
+  for (std::size_t i = 0; i < tags->indices().size(); ++i)
+    if (tags->values()[i] == tag)
+      tagged[tags->indices()[i]] = 1;
+  auto c_to_f = topology.connectivity(2, 1);
+  int any = 0;
+  for (std::int32_t c : cells)
+    for (std::int32_t f : c_to_f->links(c))
+      any = any or tagged[f];
+  MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPI_INT, MPI_LOR, model.mesh()->comm());
+  return any != 0;
 }
 
 /// The hopper as a body loaded in increments: a strength factor is the
@@ -288,13 +308,41 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
     start = std::max(settings.F_min, 0.5 * start);
   }
   body.from_predictor = false;
+  // Tearing's input: where the committed state is an equilibrium at the
+  // powder's own strength (F = 1) with the gate open, which of its cells
+  // are on the tension cut-off. Either the release at F = 1 reached it, or
+  // the search passes through F = 1 on its way up (its waypoint).
+  auto record_cutoff = [&]
+  {
+    const std::int32_t owned = model.mesh()->topology().index_map(2)->size_local();
+    A.tension_cutoff_fraction.assign(owned, 0.0);
+    A.cells_at_cutoff = 0;
+    for (std::int32_t c : model.active_cells())
+      if (c < owned)
+      {
+        A.tension_cutoff_fraction[c] = model.points().fraction_at_tension_cutoff(c);
+        A.cells_at_cutoff += A.tension_cutoff_fraction[c] >= kTornPointFraction;
+      }
+    MPI_Allreduce(MPI_IN_PLACE, &A.cells_at_cutoff, 1, MPI_INT64_T, MPI_SUM,
+                  model.mesh()->comm());
+    A.state_at_strength = model.points().committed();
+    auto u = model.displacement()->x()->array();
+    A.displacement_at_strength.assign(u.begin(), u.end());
+  };
+  if (start == 1.0)
+    record_cutoff();
   A.gate_release_seconds
       = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   body.failed_increment.clear(); // the mechanism is the search's, not the release's
   A.search = plasticity::find_collapse(
       body, solver, [&](double F) { body.set_strength_factor(F); }, start,
-      settings.step * start, s, settings.criterion);
+      settings.step * start, s, settings.criterion, 1.0,
+      [&](double F)
+      {
+        if (F == 1.0 and A.tension_cutoff_fraction.empty())
+          record_cutoff();
+      });
   A.F_lo = A.search.lo;
   A.F_hi = A.search.hi;
   A.stands = A.F_lo >= 1.0;
@@ -341,41 +389,45 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     const Mechanism& m = A.mechanism;
     const bool falls = A.verdict_determined() and !A.stands and m.found
                        and (m.pattern == "local" or m.pattern == "funnel flow");
-    if (!falls)
+    const bool tears = settings.tearing and A.stands and !A.tension_cutoff_fraction.empty();
+    if (!falls and !tears)
       return A;
-    if (round >= settings.max_rounds)
-    {
-      A.rounds_exhausted = settings.max_rounds > 1;
-      return A;
-    }
 
-    // The cells that move in the mechanism fall out where they are open to
-    // the void (the cavity or the outlet), with every piece that is left
-    // without support (CellGraph::falling, as in the cascade; a piece that
-    // rests on a converging wall stays, and the next round says whether
-    // friction holds it).
+    // What falls out: the cells that move in the mechanism, or the cells
+    // at the tension cut-off, where they are open to the void (the cavity
+    // or the outlet) and every cell of that kind connected to them, with
+    // every piece left without support (CellGraph::falling, as in the
+    // cascade; a piece that rests on a converging wall stays, and the next
+    // round says whether friction holds it).
     // Rank 0 decides for the owned cells; ghosts follow their owners.
     const std::int32_t owned = model.mesh()->topology().index_map(2)->size_local();
-    std::vector<double> moving(owned, -1.0);
+    std::vector<double> marked(owned, -1.0);
     for (std::int32_t c : model.active_cells())
-      if (c < owned and m.cell_magnitude[c] >= m.moving_threshold)
-        moving[c] = 1.0;
+      if (c < owned
+          and (falls ? m.cell_magnitude[c] >= m.moving_threshold
+                     : A.tension_cutoff_fraction[c] >= kTornPointFraction))
+        marked[c] = 1.0;
     const CellGraph graph(model);
     const std::vector<std::int32_t> fall
-        = graph.falling(model, moving, CascadeMode::region, nullptr, nullptr, true);
+        = graph.falling(model, marked, CascadeMode::region, nullptr, nullptr, true);
     auto marker = std::make_shared<dolfinx::fem::Function<T>>(model.active_flag()->function_space());
     auto mark = marker->x()->mutable_array();
     auto dofmap = marker->function_space()->dofmap();
     for (std::int32_t c : model.active_cells())
       mark[dofmap->cell_dofs(c)[0]] = 1.0;
     std::int64_t fallen = 0;
-    double fallen_area = 0;
+    double fallen_area = 0, top = 0, half_span = 0;
+    bool reaches_top = false;
     for (std::int32_t c : fall)
       if (c < owned)
       {
         mark[dofmap->cell_dofs(c)[0]] = 0.0;
         ++fallen;
-        fallen_area += cell_shape(*model.mesh(), c).area;
+        const CellShape shape = cell_shape(*model.mesh(), c);
+        fallen_area += shape.area;
+        top = std::max(top, shape.y);
+        if (shape.y <= 0.25 * g.outlet_width)
+          half_span = std::max(half_span, std::abs(shape.x));
       }
     marker->x()->scatter_fwd();
     std::int64_t fallen_all = 0;
@@ -384,21 +436,59 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     MPI_Allreduce(&fallen_area, &area_all, 1, MPI_DOUBLE, MPI_SUM, comm);
     if (fallen_all == 0)
     {
-      A.rounds_stop = "no cell of its mechanism is open to the void";
+      if (falls)
+        A.rounds_stop = "no cell of its mechanism is open to the void";
+      else
+        A.tearing_checked = true; // nothing (more) detaches
       return A;
     }
     if (fallen_all == model.num_active_cells_global())
     {
-      A.rounds_stop = "all the powder falls out";
+      A.rounds_stop = falls ? "all the powder falls out" : "all the powder tears off";
       return A;
     }
-    history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
-                       m.pattern, m.height, m.width_at_outlet, m.reaches_top, fallen_all,
-                       area_all});
+    if (round >= settings.max_rounds)
+    {
+      A.rounds_exhausted = settings.max_rounds > 1;
+      if (tears)
+        A.torn_left = fallen_all;
+      return A;
+    }
+    if (falls)
+      history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
+                         m.pattern, m.height, m.width_at_outlet, m.reaches_top, fallen_all,
+                         area_all});
+    else
+    {
+      top = max_over_ranks(comm, top);
+      half_span = max_over_ranks(comm, half_span);
+      reaches_top = touches_boundary(model, fall, TOP);
+      history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
+                         "tearing", top, 2 * half_span, reaches_top, fallen_all, area_all});
+    }
     std::vector<std::int32_t> rest;
     for (std::int32_t c : model.active_cells())
       if (mark[dofmap->cell_dofs(c)[0]] > 0.5)
         rest.push_back(c);
+
+    NewtonSettings ns = newton;
+    ns.rtol = std::max(newton.rtol, kCollapseRtol);
+    // Torn cells detach from a body that stands: the rest goes on from the
+    // equilibrium at F = 1, and the action the torn cells had on it becomes
+    // a support force, released in the next round as the gate's was (a
+    // sudden loss of that support is one large load step; released in
+    // steps, where Newton fails, it is the same loading, as the gate's).
+    if (tears)
+    {
+      model.points().restore(A.state_at_strength);
+      auto u = model.displacement()->x()->mutable_array();
+      std::copy(A.displacement_at_strength.begin(), A.displacement_at_strength.end(), u.begin());
+      model.set_active_cells(rest);
+      model.set_plastic_parameters(false, 1.0);
+      model.refresh_state();
+      model.hold_unbalanced_force();
+      continue;
+    }
 
     // The rest, with its filled history and the gate closed; for associated
     // flow its limit does not depend on the state it starts from
@@ -408,8 +498,6 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     // does; the next round brackets its F.
     model.set_gate_closed(true);
     model.set_active_cells(rest);
-    NewtonSettings ns = newton;
-    ns.rtol = std::max(newton.rtol, kCollapseRtol);
     bool found = false;
     std::string failure;
     for (double F = 1.0; F >= settings.F_min and !found; F *= 0.5)
@@ -424,9 +512,17 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
       model.refresh_state();
       model.place_cells(rest);
       model.set_plastic_parameters(false, F);
-      const NewtonReport r = model.solve_from_elastic_predictor(solver, ns);
+      NewtonReport r = model.solve_from_elastic_predictor(solver, ns);
+      if (!r.converged and !r.non_finite) // the weight in steps, as a layer's
+      {
+        std::copy(u_filled.begin(), u_filled.end(), u.begin());
+        model.refresh_state();
+        double carried = 0;
+        int steps = 1;
+        r = solve_in_weight_steps(model, solver, ns, rest, carried, steps);
+      }
       found = r.converged;
-      failure = r.message.substr(0, 120);
+      failure = r.message.substr(0, 160);
     }
     if (!found) // (the model is left in the failed state)
     {
@@ -455,6 +551,12 @@ double first_round_factor(const CollapseAnalysis& a, bool& lower_bound)
   return a.determined() and !a.below_range ? a.factor_of_safety() : lower_bound ? a.F_lo : NAN;
 }
 
+int CollapseAnalysis::tearing_rounds() const
+{
+  return int(std::count_if(rounds_before.begin(), rounds_before.end(),
+                           [](const CollapseRound& r) { return r.torn(); }));
+}
+
 bool CollapseAnalysis::void_reaches_top() const
 {
   return std::any_of(rounds_before.begin(), rounds_before.end(),
@@ -474,11 +576,33 @@ std::string rounds_text(const CollapseAnalysis& a)
     area += r.fallen_area;
     height = std::max(height, r.dome_height);
   }
-  return fmt::format("after {} round{} of collapse ({:.1f} % of the powder fell out, up to "
-                     "{:.0f} mm over the outlet{}), ",
-                     a.rounds_before.size(), a.rounds_before.size() > 1 ? "s" : "",
-                     100 * area / std::max(a.filled_area, 1e-300), 1e3 * height,
+  const int n = int(a.rounds_before.size()), torn = a.tearing_rounds(), collapsed = n - torn;
+  const std::string kinds
+      = torn == 0        ? fmt::format("{} round{} of collapse", n, n > 1 ? "s" : "")
+        : collapsed == 0 ? fmt::format("{} round{} of tearing", n, n > 1 ? "s" : "")
+                         : fmt::format("{} rounds, {} of collapse and {} of tearing", n,
+                                       collapsed, torn);
+  return fmt::format("after {} ({:.1f} % of the powder fell out, up to {:.0f} mm over the "
+                     "outlet{}), ",
+                     kinds, 100 * area / std::max(a.filled_area, 1e-300), 1e3 * height,
                      a.void_reaches_top() ? ": a channel to the top" : "");
+}
+
+/// What tearing found, for an analysis that stands ("" if it was not asked).
+std::string tearing_text(const CollapseAnalysis& a)
+{
+  if (!a.rounds_stop.empty()) // it tore, and the rest could not be analysed
+    return " No further round: " + a.rounds_stop + "; what follows is not determined.";
+  if (a.torn_left > 0)
+    return fmt::format(" {} cells of the cavity's surface are still on the tension cut-off in "
+                       "the last round allowed ([opening] max_rounds): more would tear.",
+                       a.torn_left);
+  if (a.tearing_checked)
+    return a.cells_at_cutoff == 0
+               ? std::string(" Nothing tears: no cell is on the tension cut-off.")
+               : fmt::format(" Nothing tears: of the {} cells on the tension cut-off none is "
+                             "open to the void.", a.cells_at_cutoff);
+  return "";
 }
 } // namespace
 
@@ -516,15 +640,15 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
             : std::string();
   if (a.determined() and !a.below_range and a.stands)
     return {stands_outcome,
-            fmt::format("{}{} stands with the gate open: factor of safety F = {:.3f} >= 1.{} "
+            fmt::format("{}{} stands with the gate open: factor of safety F = {:.3f} >= 1.{}{} "
                         "With its strength divided by F it would fail so: {}",
-                        before, what, a.factor_of_safety(), margin, shape)};
+                        before, what, a.factor_of_safety(), margin, tearing_text(a), shape)};
   if (a.stands)
     return {stands_outcome,
             fmt::format("{}{} stands with the gate open: it is in equilibrium with its "
                         "strength divided by {:.3f}, so F >= {:.3f} (beyond it Newton failed "
-                        "without a confirmed mechanism, so F itself is not determined)",
-                        before, what, a.F_lo, a.F_lo)};
+                        "without a confirmed mechanism, so F itself is not determined).{}",
+                        before, what, a.F_lo, a.F_lo, tearing_text(a))};
   if (!a.verdict_determined() and !a.rounds_before.empty())
     return {"flow",
             fmt::format("the powder over the outlet collapses (the first round), {}but what "
@@ -602,8 +726,16 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                  {"collapsed_before", rounds},
                  {"filled_area", a.filled_area},
                  {"void_reaches_top", a.void_reaches_top()},
+                 {"collapse_rounds", a.collapse_rounds()},
+                 {"tearing_rounds", a.tearing_rounds()},
                  {"exhausted", a.rounds_exhausted},
                  {"stop", a.rounds_stop}};
+  j["tearing"] = {{"cells_at_cutoff_at_F1", a.tension_cutoff_fraction.empty()
+                                                ? nlohmann::json()
+                                                : nlohmann::json(a.cells_at_cutoff)},
+                  {"point_fraction", kTornPointFraction},
+                  {"nothing_more_tears", a.tearing_checked},
+                  {"cells_left_at_cutoff", a.torn_left}};
   return j;
 }
 

@@ -8,9 +8,10 @@
 // F >= 1: what is over the outlet stands; F < 1: it collapses.
 //
 // The rounds after a collapse (what moved falls out, the rest is analysed
-// again: rat-holing, arching over a cavity) are collapse_in_rounds. Not
-// built yet (docs/known_limits.md): tearing (cells at the tension cut-off
-// on the cavity surface detaching without a mechanism).
+// again: rat-holing, arching over a cavity) are collapse_in_rounds, and so
+// is tearing: where the powder stands, the cells of the cavity's surface
+// whose stress is on the tension cut-off detach (the source's deactivation
+// of cells, kept where it belongs: docs/model.md section 16).
 #pragma once
 
 #include "case_config.h"
@@ -62,21 +63,37 @@ struct CollapseSettings
   /// hopper emptied: what stands after them is a residue on the walls, not
   /// an arch or a rat-hole ([opening] mass_flow_fallen_fraction).
   double emptied_fraction = 0.9;
+  /// Tearing ([opening] tearing): where the powder stands at F = 1 with
+  /// the gate open, the region of cells at the tension cut-off (at least
+  /// kTornPointFraction of their points) that is open to the void (the
+  /// outlet, fallen powder) detaches, with any piece left unsupported, and
+  /// the rest is analysed again, in the same rounds (max_rounds) as a
+  /// collapse, until nothing more detaches.
+  bool tearing = true;
   /// An arch whose bracket ends (no equilibrium) at or below this F is
   /// reported at the margin ([opening] marginal_factor, kMarginalFactor).
   double marginal_factor = kMarginalFactor;
   plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
 };
 
-/// A round of the analysis that ended in a collapse: the region its
-/// mechanism moved fell out before the next round.
+/// A cell tears when at least this fraction of its points is on the
+/// tension cut-off: most of it, not a corner (one of P2's three points is
+/// where a crack's tip is, not a crack through the cell).
+constexpr double kTornPointFraction = 0.5;
+
+/// A round of the analysis that ended in a collapse (the region its
+/// mechanism moved fell out before the next round) or in tearing (it stood,
+/// and the cells at the tension cut-off on the cavity's surface detached).
 struct CollapseRound
 {
   double F_lo = 0, F_hi = 0;
   bool determined = false;          // F bracketed (else only the verdict)
   bool below_range = false;         // no equilibrium even at F_min: F < F_hi
-  std::string pattern;              // the mechanism's: "local" or "funnel flow"
-  double dome_height = 0, dome_width = 0; // m
+  /// The mechanism's, "local" or "funnel flow"; "tearing" for a round that
+  /// stood and tore.
+  std::string pattern;
+  bool torn() const { return pattern == "tearing"; }
+  double dome_height = 0, dome_width = 0; // m (of what fell)
   bool reaches_top = false;
   std::int64_t fallen_cells = 0;
   double fallen_area = 0;           // m^2 (of the model)
@@ -104,6 +121,22 @@ struct CollapseAnalysis
   /// last equilibrium; empty if none was recorded) and what it shows.
   std::shared_ptr<dolfinx::fem::Function<T>> mechanism_field;
   Mechanism mechanism;
+  /// Per owned cell, the fraction of its points on the tension cut-off in
+  /// the equilibrium at F = 1 with the gate open (tearing's input); empty
+  /// where the release at F = 1 found none.
+  std::vector<double> tension_cutoff_fraction;
+  std::int64_t cells_at_cutoff = 0; // of them, with kTornPointFraction (all ranks)
+  /// That equilibrium (the material points and the displacement): tearing
+  /// goes on from it.
+  plasticity::MaterialPoints::Committed state_at_strength;
+  std::vector<T> displacement_at_strength;
+  /// Tearing was asked for and nothing more detaches (the last round's
+  /// cavity surface has no cell at the cut-off); torn_left: cells that
+  /// would still tear when the rounds ran out.
+  bool tearing_checked = false;
+  std::int64_t torn_left = 0;
+  int tearing_rounds() const;
+  int collapse_rounds() const { return int(rounds_before.size()) - tearing_rounds(); }
   /// The rounds before this analysis (empty: this is the first): each
   /// collapsed, and the powder it moved fell out.
   std::vector<CollapseRound> rounds_before;
@@ -139,10 +172,11 @@ double first_round_factor(const CollapseAnalysis& a, bool& lower_bound);
 /// collapse_outlet in rounds (settings.max_rounds): while the powder over
 /// the outlet collapses with a mechanism that does not take the whole
 /// hopper (a dome, or a funnel-flow channel), the cells it moves fall out
-/// (are deactivated); the rest, with its filled history, its stress from
-/// zero and the gate closed, is analysed again. Returns the last round's
-/// analysis with the rounds before it. The model is left in that round's
-/// state.
+/// (are deactivated); while it stands and cells tear (settings.tearing),
+/// the torn ones fall out. The rest, with its filled history, its stress
+/// from zero and the gate closed, is analysed again. Returns the last
+/// round's analysis with the rounds before it. The model is left in that
+/// round's state.
 CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
                                     const NewtonSettings& newton, const Geometry& g,
                                     const CollapseSettings& settings = {});

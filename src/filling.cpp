@@ -34,19 +34,12 @@ std::string wall_hint(const WallSettings& walls, const Material& material)
   return "";
 }
 
-/// Steps of the layer's weight tried where it fails at once: 2, 4, 8.
-constexpr int kLayerHalvings = 3;
+} // namespace
 
-/// The equilibrium of the layer just placed, at its whole weight. Where
-/// Newton fails (elastoplastic: from the last state and from the elastic
-/// predictor), the weight not yet carried, (1 - carried) of the layer's, is
-/// applied in 2, 4, 8 committed steps (the placed cells' density scaled),
-/// each from the equilibrium of the last: plasticity is incremental, and a
-/// smaller increment changes fewer points' state at once. A failed series
-/// is undone before the next, finer one.
-NewtonReport solve_layer(HopperModel& model, LinearSolver& solver, const NewtonSettings& newton,
-                         const std::vector<std::int32_t>& placed, double& carried,
-                         int& weight_steps)
+NewtonReport solve_in_weight_steps(HopperModel& model, LinearSolver& solver,
+                                   const NewtonSettings& newton,
+                                   const std::vector<std::int32_t>& placed, double& carried,
+                                   int& weight_steps)
 {
   const auto u = model.displacement()->x()->mutable_array();
   const std::vector<T> u_start(u.begin(), u.end());
@@ -111,7 +104,6 @@ NewtonReport solve_layer(HopperModel& model, LinearSolver& solver, const NewtonS
   r.message = why;
   return r;
 }
-} // namespace
 
 
 std::vector<int> layer_of_cells(const HopperModel& model, int layers)
@@ -208,7 +200,7 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
     laws.restart();
     // The fraction of the new layer's weight that the committed state
     // carries: 0, until the layer has had to be placed in steps of its
-    // weight (solve_layer), then the last committed step's.
+    // weight (solve_in_weight_steps), then the last committed step's.
     double carried = 0;
 
     LayerRecord rec;
@@ -227,7 +219,7 @@ FillingResult fill_hopper(HopperModel& model, LinearSolver& solver,
       // (A failed plastic solve is restarted from its elastic predictor
       // inside HopperModel::solve, then placed in steps of its weight.)
       const NewtonReport r
-          = solve_layer(model, solver, newton, placed, carried, rec.weight_steps);
+          = solve_in_weight_steps(model, solver, newton, placed, carried, rec.weight_steps);
       rec.newton_iterations.push_back(r.iterations);
       if (!r.converged)
       {

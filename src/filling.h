@@ -53,6 +53,22 @@ struct LayerRecord
   int weight_steps = 1;
 };
 
+/// Steps of the weight tried where placed cells fail at once: 2, 4, 8.
+constexpr int kLayerHalvings = 3;
+
+/// The equilibrium of cells just placed (a layer; the powder left after a
+/// round of the collapse analysis), at their whole weight. Where Newton
+/// fails (elastoplastic: from the last state), the weight not yet carried,
+/// (1 - carried) of theirs, is applied in 2, 4, 8 committed steps (the
+/// placed cells' density scaled), each from the equilibrium of the last:
+/// plasticity is incremental, and a smaller increment changes fewer points'
+/// state at once. A failed series is undone before the next, finer one.
+/// `weight_steps`: raised to the steps of the series that converged.
+NewtonReport solve_in_weight_steps(HopperModel& model, LinearSolver& solver,
+                                   const NewtonSettings& newton,
+                                   const std::vector<std::int32_t>& placed, double& carried,
+                                   int& weight_steps);
+
 /// What the filling did, layer by layer.
 struct FillingResult
 {

@@ -210,6 +210,19 @@ void HopperModel::set_gate_support(double fraction)
   apply_gate_support();
 }
 
+void HopperModel::hold_unbalanced_force()
+{
+  if (_gate_closed)
+    throw std::logic_error("hold_unbalanced_force: the gate is closed");
+  _problem->set_nodal_force({}); // the residual of the body alone
+  const auto& r = _problem->raw_residual().array();
+  const std::int32_t owned = _V->dofmap()->index_map->size_local() * _V->dofmap()->index_map_bs();
+  _gate_reaction.assign(r.size(), 0.0);
+  std::copy(r.begin(), r.begin() + owned, _gate_reaction.begin());
+  _gate_fraction = 1.0;
+  apply_gate_support();
+}
+
 void HopperModel::apply_gate_support()
 {
   std::vector<T> f(_gate_reaction);

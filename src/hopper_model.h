@@ -124,6 +124,11 @@ public:
   /// equilibrium, 0: fully open). The first call measures the reaction and
   /// opens the gate; set_gate_closed(true) closes it again.
   void set_gate_support(double fraction);
+  /// Cells just removed from an equilibrium (tearing): the force they
+  /// exerted on the rest, the residual of the current state, becomes the
+  /// support force that set_gate_support(fraction) releases, at fraction 1
+  /// (the same equilibrium). The gate must be open.
+  void hold_unbalanced_force();
   bool gate_closed() const { return _gate_closed; }
 
   /// Equilibrium for the current active set and fields. Where Newton

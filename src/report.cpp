@@ -310,6 +310,17 @@ void print_report(MPI_Comm comm, const RunResult& r,
     for (std::size_t k = 0; k < a.rounds_before.size(); ++k)
     {
       const CollapseRound& rd = a.rounds_before[k];
+      if (rd.torn())
+      {
+        fmt::print("    round {} stood (F {}) and tore: {} cells at the tension cut-off on the "
+                   "cavity's surface ({:.1f} % of the powder, up to {:.0f} mm) fell out\n",
+                   k + 1,
+                   rd.determined ? fmt::format("= {:.3f}", 0.5 * (rd.F_lo + rd.F_hi))
+                                 : fmt::format(">= {:.3f}", rd.F_lo),
+                   rd.fallen_cells, 100 * rd.fallen_area / std::max(a.filled_area, 1e-300),
+                   1e3 * rd.dome_height);
+        continue;
+      }
       fmt::print("    round {} collapsed ({}, F {}): a {} {:.0f} mm high; {} cells "
                  "({:.1f} % of the powder) fell out\n",
                  k + 1,

@@ -204,6 +204,7 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
     settings.retry_stalled_steps = c.opening.retry_stalled_steps;
     settings.mass_flow_wall_fraction = c.opening.mass_flow_wall_fraction;
     settings.max_rounds = c.opening.max_rounds;
+    settings.tearing = c.opening.tearing;
     settings.emptied_fraction = c.opening.mass_flow_fallen_fraction;
     settings.marginal_factor = c.opening.marginal_factor;
     run.collapse = collapse_in_rounds(model, solver, newton, c.geometry, settings);

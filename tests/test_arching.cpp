@@ -7,6 +7,7 @@
 #include "critical_outlet.h"
 #include "flow_consolidation.h"
 #include "powder_laws.h"
+#include "tags.h"
 #include "test_support.h"
 
 #include <dolfinx/mesh/utils.h>
@@ -74,6 +75,11 @@ TEST(Arching, ArchTheoryOverTheOutletUsesTheFilledCohesionAndDensity)
   // The region is the quarter-disc-like box |x| <= B/2, y <= B/2 (half model).
   EXPECT_GT(a.area, 0.3 * 0.06 * 0.06);
   EXPECT_LE(a.area, 0.06 * 0.06 * 1.0001);
+  // The cut-off is the apex c cot(phi) (the default): only isotropic
+  // tension reaches it, and nothing of the arch tears.
+  ASSERT_TRUE(o.collapse.stands);
+  ASSERT_FALSE(o.collapse.tension_cutoff_fraction.empty());
+  EXPECT_EQ(o.collapse.cells_at_cutoff, 0);
 }
 
 TEST(Arching, ShallowBinCriticalWidthAgreesWithJenikesSelfWeightArch)
@@ -335,4 +341,125 @@ TEST(Arching, NearTheLimitNewtonReachesTheEquilibriaBacktrackingStoppedShortOf)
   EXPECT_EQ(release_failures, CollapseSettings{}.release_mechanisms); // 2
   ASSERT_GE(A.search.log.size(), 2u);
   EXPECT_NE(A.search.log.back(), A.search.log[A.search.log.size() - 2]);
+}
+
+namespace
+{
+/// Active cells (owned, all ranks) whose points are mostly on the tension
+/// cut-off in `a`'s equilibrium at F = 1 and that touch the void: a facet
+/// on the outlet, or shared with an inactive cell. Counted from the mesh's
+/// own connectivity, not from CellGraph, which tearing uses.
+std::int64_t exposed_at_cutoff(const HopperModel& model, const CollapseAnalysis& a)
+{
+  const auto& topology = model.mesh()->topology();
+  const std::int32_t owned = topology.index_map(2)->size_local();
+  auto c_to_f = topology.connectivity(2, 1);
+  auto f_to_c = topology.connectivity(1, 2);
+  if (!f_to_c)
+    throw std::runtime_error("exposed_at_cutoff: no facet-to-cell connectivity");
+  std::vector<char> active(owned + topology.index_map(2)->num_ghosts(), 0);
+  auto flag = model.active_flag()->x()->array();
+  for (std::size_t c = 0; c < active.size(); ++c)
+    active[c] = flag[model.cell_space()->dofmap()->cell_dofs(c)[0]] > 0.5;
+  const auto tags = model.boundary();
+  std::vector<std::int32_t> outlet;
+  for (std::size_t i = 0; i < tags->indices().size(); ++i)
+    if (tags->values()[i] == OUTLET)
+      outlet.push_back(tags->indices()[i]);
+  std::int64_t n = 0;
+  for (std::int32_t c = 0; c < owned; ++c)
+  {
+    if (!active[c] or a.tension_cutoff_fraction[c] < kTornPointFraction)
+      continue;
+    bool open = false;
+    for (std::int32_t f : c_to_f->links(c))
+    {
+      open = open or std::find(outlet.begin(), outlet.end(), f) != outlet.end();
+      for (std::int32_t other : f_to_c->links(f))
+        open = open or !active[other];
+    }
+    n += open;
+  }
+  MPI_Allreduce(MPI_IN_PLACE, &n, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  return n;
+}
+} // namespace
+
+TEST(Arching, CellsAtTheTensionCutOffOnTheCavitySurfaceTearOff)
+{
+  // With a tensile strength of a tenth of the apex (42 Pa for c = 250 Pa)
+  // a 0.12 m outlet (0.6 of the critical width with the default cut-off)
+  // collapses in a small dome; what stands over the cavity then has cells
+  // at the cut-off on its surface, which tear off, and the cavity grows
+  // round by round, tearing and collapsing in turn (measured here: 4
+  // collapses and 4 tearings in 9 rounds, 7.9 % of the powder, a cavity
+  // 70 mm high). Four rounds are analysed.
+  Case cs = shallow_bin(250.0);
+  cs.material.tension_cutoff = 0.1;
+  cs.geometry.outlet_width = 0.12;
+  HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, cs, "arching_tearing");
+  LinearSolver solver(MPI_COMM_WORLD, "at_", test::direct_solver_options());
+  HopperModel model(hm, cs);
+  test::fill(model, solver, cs);
+  const auto filled = model.points().committed();
+  const auto u0 = model.displacement()->x()->array();
+  const std::vector<double> u_filled(u0.begin(), u0.end());
+  const std::vector<std::int32_t> powder = model.active_cells();
+
+  CollapseSettings settings;
+  settings.max_rounds = 4;
+  const CollapseAnalysis A = collapse_in_rounds(model, solver, test::newton(cs), cs.geometry,
+                                                settings);
+  const CollapseVerdict v = collapse_verdict(A);
+  ASSERT_GT(A.tearing_rounds(), 0) << v.why;
+  for (const CollapseRound& r : A.rounds_before)
+  {
+    EXPECT_GT(r.fallen_cells, 0);
+    if (r.torn())
+      EXPECT_GE(r.F_lo, 1.0); // a round that tore stood
+    else
+      EXPECT_LT(r.F_lo, 1.0); // one that collapsed did not
+  }
+  EXPECT_THAT(v.why, HasSubstr("of tearing"));
+  // Where the last round stands, tearing stops only where nothing open to
+  // the void is at the cut-off, or where the rounds ran out with some.
+  if (A.stands)
+  {
+    ASSERT_FALSE(A.tension_cutoff_fraction.empty());
+    const std::int64_t exposed = exposed_at_cutoff(model, A);
+    if (A.tearing_checked)
+      EXPECT_EQ(exposed, 0);
+    else
+    {
+      EXPECT_TRUE(A.rounds_exhausted);
+      EXPECT_GT(A.torn_left, 0);
+      EXPECT_GT(exposed, 0);
+    }
+  }
+  // What is left is the filled powder without what fell.
+  double left = 0, fallen = 0;
+  const std::int32_t owned = model.mesh()->topology().index_map(2)->size_local();
+  for (std::int32_t cell : model.active_cells())
+    if (cell < owned)
+      left += cell_shape(*model.mesh(), cell).area;
+  MPI_Allreduce(MPI_IN_PLACE, &left, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  for (const CollapseRound& r : A.rounds_before)
+    fallen += r.fallen_area;
+  EXPECT_NEAR(left + fallen, A.filled_area, 1e-9 * A.filled_area);
+
+  // Tearing does not change the first round: without it, the same bracket.
+  model.points().restore(filled);
+  auto u = model.displacement()->x()->mutable_array();
+  std::copy(u_filled.begin(), u_filled.end(), u.begin());
+  model.set_gate_closed(true);
+  model.set_active_cells(powder);
+  model.refresh_state();
+  settings.tearing = false;
+  settings.max_rounds = 1;
+  const CollapseAnalysis B = collapse_in_rounds(model, solver, test::newton(cs), cs.geometry,
+                                                settings);
+  ASSERT_FALSE(A.rounds_before.empty());
+  EXPECT_EQ(B.F_lo, A.rounds_before.front().F_lo);
+  EXPECT_EQ(B.F_hi, A.rounds_before.front().F_hi);
+  EXPECT_THAT(collapse_verdict(B).why, Not(HasSubstr("tear")));
 }

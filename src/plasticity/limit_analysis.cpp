@@ -130,7 +130,8 @@ std::shared_ptr<dm::Mesh> slope_mesh(MPI_Comm comm, double H, double crest, doub
 CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
                              const std::function<void(double)>& apply, double start,
                              double step, const StepSettings& settings,
-                             const CollapseCriterion& crit)
+                             const CollapseCriterion& crit, double waypoint,
+                             const std::function<void(double)>& on_commit)
 {
   const auto t0 = std::chrono::steady_clock::now();
   CollapseResult R;
@@ -176,6 +177,8 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     if (o == converged)
     {
       P.commit();
+      if (on_commit)
+        on_commit(p);
       path.emplace_back(p, runaway);
       ++R.converged_steps;
       R.newton_iterations += rep.iterations;
@@ -218,7 +221,9 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
   // Increase until collapse, then bisect; every trial from the state at lo.
   while (!(hi - lo <= crit.relative_bracket * lo))
   {
-    const double target = std::isinf(hi) ? lo + dp : 0.5 * (lo + hi);
+    double target = std::isinf(hi) ? lo + dp : 0.5 * (lo + hi);
+    if (std::isinf(hi) and lo < waypoint and target > waypoint)
+      target = waypoint;
     const Outcome o = trial(target, 0);
     if (o == converged)
       lo = target;
@@ -258,7 +263,9 @@ CollapseResult find_collapse(IncrementalProblem& P, LinearSolver& solver,
     dp = std::max(gap, 2 * crit.relative_bracket * lo);
     while (!(hi - lo <= crit.relative_bracket * lo))
     {
-      const double target = std::isinf(hi) ? lo + dp : 0.5 * (lo + hi);
+      double target = std::isinf(hi) ? lo + dp : 0.5 * (lo + hi);
+      if (std::isinf(hi) and lo < waypoint and target > waypoint)
+        target = waypoint;
       const Outcome o2 = trial(target, 0);
       if (o2 == converged)
         lo = target;

@@ -50,6 +50,7 @@
 
 #include "plasticity/plastic_problem.h"
 
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -115,11 +116,14 @@ struct CollapseResult
 
 /// Collapse search on a load parameter: `apply(p)` sets the load (or
 /// strength) for parameter p; the parameter increases from `start` by
-/// `step` until a step is beyond collapse, then bisection.
+/// `step` until a step is beyond collapse, then bisection. Where `waypoint`
+/// lies above start, the increasing steps land on it, and `on_commit(p)`
+/// is called after every converged step (the state at p is committed).
 CollapseResult find_collapse(IncrementalProblem& problem, LinearSolver& solver,
                              const std::function<void(double)>& apply, double start,
                              double step, const StepSettings& settings,
-                             const CollapseCriterion& criterion);
+                             const CollapseCriterion& criterion, double waypoint = NAN,
+                             const std::function<void(double)>& on_commit = {});
 
 // --- Benchmarks ---------------------------------------------------------------
 

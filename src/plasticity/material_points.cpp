@@ -247,4 +247,22 @@ double MaterialPoints::max_yield_excess(std::span<const std::int32_t> cells) con
   return m;
 }
 
+double MaterialPoints::fraction_at_tension_cutoff(std::int32_t cell, double tolerance) const
+{
+  const MohrCoulomb& mc = _mc[cell];
+  const double t = mc.tension();
+  if (!std::isfinite(t)) // phi = 0 and no cut-off: nothing tears
+    return 0.0;
+  int on = 0;
+  for (int q = 0; q < _npts; ++q)
+  {
+    const std::size_t p = static_cast<std::size_t>(cell) * _npts + q;
+    const Vec3 sp = principal_stresses(
+        {_sigma_n[4 * p], _sigma_n[4 * p + 1], _sigma_n[4 * p + 2], _sigma_n[4 * p + 3]});
+    const double scale = std::max({mc.c, std::abs(sp[0]), std::abs(sp[2]), 1.0});
+    on += sp[0] >= t - tolerance * scale;
+  }
+  return double(on) / _npts;
+}
+
 } // namespace hopper::plasticity

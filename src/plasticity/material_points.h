@@ -116,6 +116,11 @@ public:
   /// point's max(c, |s1|, |s3|, 1 Pa), so round-off when the state is
   /// admissible. Local: reduce over ranks yourself.
   double max_yield_excess(std::span<const std::int32_t> cells) const;
+  /// The fraction of `cell`'s points whose committed stress is on the
+  /// tension cut-off: s1 = t, or s1 = c cot(phi) where the cut-off is the
+  /// apex (only the apex itself is then on it), within `tolerance` of the
+  /// point's max(c, |s1|, |s3|, 1 Pa). Tearing asks for it.
+  double fraction_at_tension_cutoff(std::int32_t cell, double tolerance = 1e-6) const;
 
 private:
   void write(const std::vector<double>& values, int ncomp, dolfinx::fem::Function<double>& f,

@@ -386,6 +386,7 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     A.rounds_before = history;
     A.filled_area = filled_area;
     A.emptied_fraction = settings.emptied_fraction;
+    A.tearing_enabled = settings.tearing;
     const Mechanism& m = A.mechanism;
     const bool falls = A.verdict_determined() and !A.stands and m.found
                        and (m.pattern == "local" or m.pattern == "funnel flow");
@@ -730,7 +731,8 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                  {"tearing_rounds", a.tearing_rounds()},
                  {"exhausted", a.rounds_exhausted},
                  {"stop", a.rounds_stop}};
-  j["tearing"] = {{"cells_at_cutoff_at_F1", a.tension_cutoff_fraction.empty()
+  j["tearing"] = {{"enabled", a.tearing_enabled},
+                  {"cells_at_cutoff_at_F1", a.tension_cutoff_fraction.empty()
                                                 ? nlohmann::json()
                                                 : nlohmann::json(a.cells_at_cutoff)},
                   {"point_fraction", kTornPointFraction},

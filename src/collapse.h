@@ -133,6 +133,7 @@ struct CollapseAnalysis
   /// Tearing was asked for and nothing more detaches (the last round's
   /// cavity surface has no cell at the cut-off); torn_left: cells that
   /// would still tear when the rounds ran out.
+  bool tearing_enabled = false;    // CollapseSettings::tearing
   bool tearing_checked = false;
   std::int64_t torn_left = 0;
   int tearing_rounds() const;

@@ -393,6 +393,11 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     const bool tears = settings.tearing and A.stands and !A.tension_cutoff_fraction.empty();
     if (!falls and !tears)
       return A;
+    if (falls and round >= settings.max_rounds)
+    {
+      A.rounds_exhausted = settings.max_rounds > 1;
+      return A;
+    }
 
     // What falls out: the cells that move in the mechanism, or the cells
     // at the tension cut-off, where they are open to the void (the cavity
@@ -448,11 +453,10 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
       A.rounds_stop = falls ? "all the powder falls out" : "all the powder tears off";
       return A;
     }
-    if (round >= settings.max_rounds)
+    if (round >= settings.max_rounds) // (tearing: how much would still tear)
     {
       A.rounds_exhausted = settings.max_rounds > 1;
-      if (tears)
-        A.torn_left = fallen_all;
+      A.torn_left = fallen_all;
       return A;
     }
     if (falls)

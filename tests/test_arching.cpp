@@ -44,6 +44,25 @@ struct Opened
   ArchReference arch;
 };
 
+/// The area of the active cells (all ranks), and of what fell in the rounds.
+double active_area(const HopperModel& model)
+{
+  double a = 0;
+  const std::int32_t owned = model.mesh()->topology().index_map(2)->size_local();
+  for (std::int32_t cell : model.active_cells())
+    if (cell < owned)
+      a += cell_shape(*model.mesh(), cell).area;
+  MPI_Allreduce(MPI_IN_PLACE, &a, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  return a;
+}
+double fallen_area(const CollapseAnalysis& A)
+{
+  double a = 0;
+  for (const CollapseRound& r : A.rounds_before)
+    a += r.fallen_area;
+  return a;
+}
+
 Opened open_at(Case cs, double B, const CollapseSettings& settings = {})
 {
   cs.geometry.outlet_width = B;
@@ -157,22 +176,14 @@ TEST(Arching, ACollapsedDomeFallsOutAndWhatIsLeftIsAnalysedAgain)
   EXPECT_EQ(first.F_lo, single.collapse.F_lo);
   EXPECT_EQ(first.F_hi, single.collapse.F_hi);
   EXPECT_EQ(first.pattern, "local");
-  double fallen = 0;
   for (const CollapseRound& r : A.rounds_before)
   {
     EXPECT_GT(r.fallen_cells, 0);
     EXPECT_LT(r.F_lo, 1.0); // each round that came before collapsed
-    fallen += r.fallen_area;
   }
   // What is left is the filled powder without what fell.
-  double left = 0;
-  const std::int32_t owned = model.mesh()->topology().index_map(2)->size_local();
-  for (std::int32_t cell : model.active_cells())
-    if (cell < owned)
-      left += cell_shape(*model.mesh(), cell).area;
-  MPI_Allreduce(MPI_IN_PLACE, &left, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
-  EXPECT_NEAR(left + fallen, A.filled_area, 1e-9 * A.filled_area);
-  EXPECT_LT(fallen, A.filled_area);
+  EXPECT_NEAR(active_area(model) + fallen_area(A), A.filled_area, 1e-9 * A.filled_area);
+  EXPECT_LT(fallen_area(A), A.filled_area);
   // The verdict is the last round's, and says how many came before.
   const CollapseVerdict v = collapse_verdict(A);
   if (A.stands)
@@ -437,15 +448,7 @@ TEST(Arching, CellsAtTheTensionCutOffOnTheCavitySurfaceTearOff)
     }
   }
   // What is left is the filled powder without what fell.
-  double left = 0, fallen = 0;
-  const std::int32_t owned = model.mesh()->topology().index_map(2)->size_local();
-  for (std::int32_t cell : model.active_cells())
-    if (cell < owned)
-      left += cell_shape(*model.mesh(), cell).area;
-  MPI_Allreduce(MPI_IN_PLACE, &left, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
-  for (const CollapseRound& r : A.rounds_before)
-    fallen += r.fallen_area;
-  EXPECT_NEAR(left + fallen, A.filled_area, 1e-9 * A.filled_area);
+  EXPECT_NEAR(active_area(model) + fallen_area(A), A.filled_area, 1e-9 * A.filled_area);
 
   // Tearing does not change the first round: without it, the same bracket.
   model.points().restore(filled);

@@ -596,8 +596,8 @@ std::string rounds_text(const CollapseAnalysis& a)
 /// What tearing found, for an analysis that stands ("" if it was not asked).
 std::string tearing_text(const CollapseAnalysis& a)
 {
-  if (!a.rounds_stop.empty()) // it tore, and the rest could not be analysed
-    return " No further round: " + a.rounds_stop + "; what follows is not determined.";
+  if (!a.rounds_stop.empty()) // (all of it tore off)
+    return " No further round: " + a.rounds_stop + ".";
   if (a.torn_left > 0)
     return fmt::format(" {} cells of the cavity's surface are still on the tension cut-off in "
                        "the last round allowed ([opening] max_rounds): more would tear.",

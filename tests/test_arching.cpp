@@ -402,9 +402,10 @@ TEST(Arching, CellsAtTheTensionCutOffOnTheCavitySurfaceTearOff)
   // a 0.12 m outlet (0.6 of the critical width with the default cut-off)
   // collapses in a small dome; what stands over the cavity then has cells
   // at the cut-off on its surface, which tear off, and the cavity grows
-  // round by round, tearing and collapsing in turn (measured here: 4
-  // collapses and 4 tearings in 9 rounds, 7.9 % of the powder, a cavity
-  // 70 mm high). Four rounds are analysed.
+  // round by round, tearing and collapsing in turn (measured here with 12
+  // rounds allowed: 4 collapses and 4 tearings, 7.9 % of the powder, a
+  // cavity 70 mm high, then a ninth round that collapsed, F 0.953, and a
+  // rest that found no equilibrium). Four rounds are analysed.
   Case cs = shallow_bin(250.0);
   cs.material.tension_cutoff = 0.1;
   cs.geometry.outlet_width = 0.12;

@@ -196,6 +196,8 @@ Case read_case(const std::filesystem::path& file)
   c.opening.max_steps = op.integer("max_steps", 500, 1, 1000000);
   c.opening.max_rounds = op.integer("max_rounds", 10, 1, 1000);
   c.opening.tearing = op.boolean("tearing", true);
+  c.opening.rest_after_collapse
+      = op.choice("rest_after_collapse", "restart", {"restart", "continue"});
   c.opening.output_every = op.integer("output_every", 1, 1, 100000);
   c.opening.mass_flow_wall_fraction
       = op.number("mass_flow_wall_fraction", 0.5, Range{0.0, 1.0, true, false});

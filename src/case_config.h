@@ -182,6 +182,10 @@ struct OpeningSettings
   /// Collapse: where it stands, cells at the tension cut-off on the
   /// cavity's surface tear off (CollapseSettings::tearing).
   bool tearing = true;
+  /// Collapse: the rest after a collapse restarts from zero stress with the
+  /// gate closed ("restart") or goes on from the round's equilibrium
+  /// ("continue"; CollapseSettings::rest_continues).
+  std::string rest_after_collapse = "restart";
   int output_every;          // XDMF every n-th cascade step (the last always)
   // Verdict "mass flow" when the failure reached the transition and at least
   // this fraction of the converging-wall cells fell, or this much of the

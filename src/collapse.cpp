@@ -387,6 +387,7 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     A.filled_area = filled_area;
     A.emptied_fraction = settings.emptied_fraction;
     A.tearing_enabled = settings.tearing;
+    A.rest_continues = settings.rest_continues;
     const Mechanism& m = A.mechanism;
     const bool falls = A.verdict_determined() and !A.stands and m.found
                        and (m.pattern == "local" or m.pattern == "funnel flow");
@@ -462,14 +463,15 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     if (falls)
       history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
                          m.pattern, m.height, m.width_at_outlet, m.reaches_top, fallen_all,
-                         area_all});
+                         area_all, ""}); // (rest_placed: below)
     else
     {
       top = max_over_ranks(comm, top);
       half_span = max_over_ranks(comm, half_span);
       reaches_top = touches_boundary(model, fall, TOP);
       history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
-                         "tearing", top, 2 * half_span, reaches_top, fallen_all, area_all});
+                         "tearing", top, 2 * half_span, reaches_top, fallen_all, area_all,
+                         "held force"});
     }
     std::vector<std::int32_t> rest;
     for (std::int32_t c : model.active_cells())
@@ -501,42 +503,63 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     // cavity is unsupported, gate or not: where it finds no equilibrium at
     // F = 1, it is made stronger (F halved, as in the gate release) until it
     // does; the next round brackets its F.
-    model.set_gate_closed(true);
+    const plasticity::MaterialPoints::Committed at_lo = model.points().committed();
+    const auto u_lo = model.displacement()->x()->array();
+    const std::vector<T> u_at_lo(u_lo.begin(), u_lo.end());
     model.set_active_cells(rest);
-    bool found = false;
     std::string failure;
-    for (double F = 1.0; F >= settings.F_min and !found; F *= 0.5)
+    if (!settings.rest_continues)
     {
-      // Its history (the cohesion) stays; its stress starts from zero, and
-      // the whole weight is the load: the filled stress, cut open at the
-      // cavity, is far from any equilibrium of the rest, and would be
-      // unloaded in one step (docs/model.md section 16).
-      model.points().restore(filled);
-      auto u = model.displacement()->x()->mutable_array();
-      std::copy(u_filled.begin(), u_filled.end(), u.begin());
-      model.refresh_state();
-      model.place_cells(rest);
-      model.set_plastic_parameters(false, F);
-      NewtonReport r = model.solve_from_elastic_predictor(solver, ns);
-      if (!r.converged and !r.non_finite) // the weight in steps, as a layer's
+      model.set_gate_closed(true);
+      bool found = false;
+      for (double F = 1.0; F >= settings.F_min and !found; F *= 0.5)
       {
+        // Its history (the cohesion) stays; its stress starts from zero, and
+        // the whole weight is the load: the filled stress, cut open at the
+        // cavity, is far from any equilibrium of the rest, and would be
+        // unloaded in one step (docs/model.md section 16).
+        model.points().restore(filled);
+        auto u = model.displacement()->x()->mutable_array();
         std::copy(u_filled.begin(), u_filled.end(), u.begin());
         model.refresh_state();
-        double carried = 0;
-        int steps = 1;
-        r = solve_in_weight_steps(model, solver, ns, rest, carried, steps);
+        model.place_cells(rest);
+        model.set_plastic_parameters(false, F);
+        NewtonReport r = model.solve_from_elastic_predictor(solver, ns);
+        if (!r.converged and !r.non_finite) // the weight in steps, as a layer's
+        {
+          std::copy(u_filled.begin(), u_filled.end(), u.begin());
+          model.refresh_state();
+          double carried = 0;
+          int steps = 1;
+          r = solve_in_weight_steps(model, solver, ns, rest, carried, steps);
+        }
+        found = r.converged;
+        failure = r.message.substr(0, 160);
       }
-      found = r.converged;
-      failure = r.message.substr(0, 160);
+      if (found)
+      {
+        history.back().rest_placed = "gate closed";
+        model.commit_state();
+        continue;
+      }
     }
-    if (!found) // (the model is left in the failed state)
-    {
-      A.rounds_stop = fmt::format("the powder left after round {} found no equilibrium with the "
-                                  "gate closed even with its strength x {:g}: it falls too ({})",
-                                  round, 1 / settings.F_min, failure);
-      return A;
-    }
-    model.commit_state();
+    // From this round's equilibrium at F_lo, as after a tearing: the fallen
+    // cells' action on the rest is held as a force, and the next round
+    // releases it in steps (its own search then says whether the rest
+    // stands, at any F). Where the restart found no equilibrium even
+    // stronger, that was the wall friction's Newton (its residual history
+    // did not depend on the strength, docs/known_limits.md), not a proof
+    // that the rest falls.
+    history.back().rest_placed = settings.rest_continues
+                                     ? std::string("held force")
+                                     : "held force (with the gate closed: " + failure + ")";
+    model.points().restore(at_lo);
+    auto u = model.displacement()->x()->mutable_array();
+    std::copy(u_at_lo.begin(), u_at_lo.end(), u.begin());
+    model.set_plastic_parameters(false, A.below_range ? settings.F_min : A.F_lo);
+    model.refresh_state();
+    model.set_gate_support(0.0); // (opens a closed gate; its support is replaced next)
+    model.hold_unbalanced_force();
   }
 }
 
@@ -720,7 +743,8 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"dome_width_at_outlet", r.dome_width},
                       {"reaches_top", r.reaches_top},
                       {"fallen_cells", r.fallen_cells},
-                      {"fallen_area", r.fallen_area}});
+                      {"fallen_area", r.fallen_area},
+                      {"rest_placed", r.rest_placed}});
   bool bound = false;
   const double F1 = first_round_factor(a, bound);
   j["first_round"] = {{"factor_of_safety", std::isfinite(F1) ? nlohmann::json(F1) : nlohmann::json()},
@@ -734,6 +758,7 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                  {"collapse_rounds", a.collapse_rounds()},
                  {"tearing_rounds", a.tearing_rounds()},
                  {"exhausted", a.rounds_exhausted},
+                 {"rest_after_collapse", a.rest_continues ? "continue" : "restart"},
                  {"stop", a.rounds_stop}};
   j["tearing"] = {{"enabled", a.tearing_enabled},
                   {"cells_at_cutoff_at_F1", a.tension_cutoff_fraction.empty()

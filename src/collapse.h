@@ -70,6 +70,13 @@ struct CollapseSettings
   /// the rest is analysed again, in the same rounds (max_rounds) as a
   /// collapse, until nothing more detaches.
   bool tearing = true;
+  /// How the rest is placed after a collapse ([opening]
+  /// rest_after_collapse): restart (false), from zero stress with the gate
+  /// closed, or, where that finds no equilibrium, and always with continue
+  /// (true), from the round's equilibrium at F_lo with the fallen cells'
+  /// action held as a force that the next round releases (as after a
+  /// tearing). For associated flow both lead to the same limit.
+  bool rest_continues = false;
   /// An arch whose bracket ends (no equilibrium) at or below this F is
   /// reported at the margin ([opening] marginal_factor, kMarginalFactor).
   double marginal_factor = kMarginalFactor;
@@ -97,6 +104,12 @@ struct CollapseRound
   bool reaches_top = false;
   std::int64_t fallen_cells = 0;
   double fallen_area = 0;           // m^2 (of the model)
+  /// How the rest was placed for the next round: "gate closed" (from zero
+  /// stress, the whole weight in one step or in steps), or "held force"
+  /// (where that found no equilibrium: from this round's equilibrium at
+  /// F_lo, the fallen cells' action held as a force that the next round
+  /// releases, as after a tearing).
+  std::string rest_placed;
 };
 
 struct CollapseAnalysis
@@ -134,6 +147,7 @@ struct CollapseAnalysis
   /// cavity surface has no cell at the cut-off); torn_left: cells that
   /// would still tear when the rounds ran out.
   bool tearing_enabled = false;    // CollapseSettings::tearing
+  bool rest_continues = false;     // CollapseSettings::rest_continues
   bool tearing_checked = false;
   std::int64_t torn_left = 0;
   int tearing_rounds() const;

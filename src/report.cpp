@@ -332,6 +332,9 @@ void print_report(MPI_Comm comm, const RunResult& r,
                                  : fmt::format(">= {:.3f}", rd.F_lo),
                  rd.pattern == "local" ? "dome" : "channel", 1e3 * rd.dome_height,
                  rd.fallen_cells, 100 * rd.fallen_area / std::max(a.filled_area, 1e-300));
+      if (!a.rest_continues and rd.rest_placed.starts_with("held force"))
+        fmt::print("      the rest found no equilibrium with the gate closed; it went on from "
+                   "this round's equilibrium, the fallen cells' force held and released\n");
     }
     if (!a.rounds_before.empty())
       fmt::print("    round {}: the line above{}\n", a.rounds_before.size() + 1,

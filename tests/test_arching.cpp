@@ -195,6 +195,59 @@ TEST(Arching, ACollapsedDomeFallsOutAndWhatIsLeftIsAnalysedAgain)
       << v.why;
 }
 
+TEST(Arching, TheRestAfterACollapseReachesTheSameLimitWhetherItRestartsOrGoesOn)
+{
+  // After a collapse the rest is either placed again from zero stress with
+  // the gate closed (restart, the default) or goes on from the round's
+  // equilibrium with the fallen cells' force held and released (continue,
+  // also the fallback where the restart finds no equilibrium). Two starting
+  // states, one limit: for associated flow the limit load does not depend
+  // on the stress the body starts from, so the second round's F agrees
+  // within the scatter of Newton's path near the limit (about 3 %,
+  // docs/known_limits.md), here bracketed to 1 %.
+  Case c = shallow_bin(250.0);
+  c.geometry.outlet_width = 0.25;
+  HopperMesh hm = test::hopper_mesh(MPI_COMM_WORLD, c, "arching_rest");
+  LinearSolver solver(MPI_COMM_WORLD, "rr_", test::direct_solver_options());
+  HopperModel model(hm, c);
+  test::fill(model, solver, c);
+  const auto filled = model.points().committed();
+  const auto u0 = model.displacement()->x()->array();
+  const std::vector<double> u_filled(u0.begin(), u0.end());
+  const std::vector<std::int32_t> powder = model.active_cells();
+  auto two_rounds = [&](bool continues)
+  {
+    model.points().restore(filled);
+    auto u = model.displacement()->x()->mutable_array();
+    std::copy(u_filled.begin(), u_filled.end(), u.begin());
+    model.set_gate_closed(true);
+    model.set_active_cells(powder);
+    model.refresh_state();
+    CollapseSettings settings;
+    settings.max_rounds = 2;
+    settings.rest_continues = continues;
+    settings.later_round_bracket = 0.01; // (the limits compared to 1 %)
+    return collapse_in_rounds(model, solver, test::newton(c), c.geometry, settings);
+  };
+  const CollapseAnalysis restart = two_rounds(false);
+  const CollapseAnalysis goes_on = two_rounds(true);
+  for (const CollapseAnalysis* A : {&restart, &goes_on})
+  {
+    ASSERT_EQ(A->rounds_before.size(), 1u) << collapse_verdict(*A).why;
+    ASSERT_TRUE(A->determined() and !A->below_range) << collapse_verdict(*A).why;
+  }
+  // The same first round (the same filled state), the same cells fell.
+  EXPECT_EQ(restart.rounds_before[0].F_lo, goes_on.rounds_before[0].F_lo);
+  EXPECT_EQ(restart.rounds_before[0].fallen_cells, goes_on.rounds_before[0].fallen_cells);
+  EXPECT_EQ(restart.rounds_before[0].rest_placed, "gate closed");
+  EXPECT_EQ(goes_on.rounds_before[0].rest_placed, "held force");
+  // (Measured: [0.676, 0.680] restarted, [0.672, 0.676] going on.)
+  EXPECT_NEAR(goes_on.factor_of_safety() / restart.factor_of_safety(), 1.0, 0.03)
+      << "restart [" << restart.F_lo << ", " << restart.F_hi << "], continue [" << goes_on.F_lo
+      << ", " << goes_on.F_hi << "]";
+  EXPECT_EQ(collapse_verdict(goes_on).outcome, collapse_verdict(restart).outcome);
+}
+
 TEST(Arching, AnArchWithin5PercentOfItsLimitIsReportedAtTheMargin)
 {
   // Case 1's phi_w 20 variation (flow consolidation) ended so: after a dome
@@ -403,9 +456,11 @@ TEST(Arching, CellsAtTheTensionCutOffOnTheCavitySurfaceTearOff)
   // collapses in a small dome; what stands over the cavity then has cells
   // at the cut-off on its surface, which tear off, and the cavity grows
   // round by round, tearing and collapsing in turn (measured here with 12
-  // rounds allowed: 4 collapses and 4 tearings, 7.9 % of the powder, a
-  // cavity 70 mm high, then a ninth round that collapsed, F 0.953, and a
-  // rest that found no equilibrium). Four rounds are analysed.
+  // rounds allowed: 7 collapses and 4 tearings, a channel to the top; the
+  // rest restarted with the gate closed found no equilibrium after rounds
+  // 9 and 11 and went on from the round's equilibrium; in round 12 what was
+  // left, 27 % of the powder, had a singular tangent at every release
+  // step). Four rounds are analysed.
   Case cs = shallow_bin(250.0);
   cs.material.tension_cutoff = 0.1;
   cs.geometry.outlet_width = 0.12;

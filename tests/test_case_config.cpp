@@ -161,15 +161,20 @@ TEST(CaseConfig, CollapseNewtonCapIsReadAndBounded)
   const Case c = read_case(edited_case("cap", "max_steps = 500",
                                        "max_steps = 500\nnewton_max_iterations = 300\n"
                                        "retry_stalled_steps = true\nmarginal_factor = 1.3\n"
-                                       "tearing = false"));
+                                       "tearing = false\nrest_after_collapse = \"continue\""));
   EXPECT_EQ(c.opening.newton_max_iterations, 300);
   EXPECT_FALSE(c.opening.tearing);
+  EXPECT_EQ(c.opening.rest_after_collapse, "continue");
   EXPECT_TRUE(c.opening.retry_stalled_steps);
   EXPECT_EQ(c.opening.marginal_factor, 1.3);
   const Case shipped = read_case(test::source("cases/case1.toml"));
   EXPECT_EQ(shipped.opening.newton_max_iterations, kCollapseNewtonCap);
   EXPECT_FALSE(shipped.opening.retry_stalled_steps);
   EXPECT_TRUE(shipped.opening.tearing);
+  EXPECT_EQ(shipped.opening.rest_after_collapse, "restart");
+  EXPECT_THAT(error_of(edited_case("rest", "max_steps = 500",
+                                   "max_steps = 500\nrest_after_collapse = \"zero\"")),
+              HasSubstr("rest_after_collapse"));
   const std::string e = error_of(edited_case("cap_low", "max_steps = 500", "max_steps = 500\nnewton_max_iterations = 2"));
   EXPECT_THAT(e, HasSubstr("newton_max_iterations"));
 }

@@ -198,6 +198,7 @@ Case read_case(const std::filesystem::path& file)
   c.opening.tearing = op.boolean("tearing", true);
   c.opening.rest_after_collapse
       = op.choice("rest_after_collapse", "restart", {"restart", "continue"});
+  c.opening.apex_rounding = op.number("apex_rounding", 0.0, Range::closed(0.0, 0.5));
   c.opening.output_every = op.integer("output_every", 1, 1, 100000);
   c.opening.mass_flow_wall_fraction
       = op.number("mass_flow_wall_fraction", 0.5, Range{0.0, 1.0, true, false});

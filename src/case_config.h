@@ -186,6 +186,8 @@ struct OpeningSettings
   /// gate closed ("restart") or goes on from the round's equilibrium
   /// ("continue"; CollapseSettings::rest_continues).
   std::string rest_after_collapse = "restart";
+  /// Collapse: the apex of the yield surface rounded (CollapseSettings).
+  double apex_rounding = 0;
   int output_every;          // XDMF every n-th cascade step (the last always)
   // Verdict "mass flow" when the failure reached the transition and at least
   // this fraction of the converging-wall cells fell, or this much of the

@@ -189,7 +189,9 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   dolfinx::common::Timer timer("hopper: collapse analysis");
   CollapseAnalysis A;
   model.set_associated_flow(settings.associated);
+  model.set_apex_rounding(settings.apex_rounding);
   A.associated = settings.associated;
+  A.apex_rounding = settings.associated ? settings.apex_rounding : 0.0;
   A.newton_max_iterations = settings.criterion.max_iterations;
   A.retry_stalled_steps = settings.retry_stalled_steps;
   A.marginal_factor = settings.marginal_factor;
@@ -237,6 +239,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
     body.set_strength_factor(F);
     double fraction = 1.0, step = settings.release_step;
     int full_release_mechanisms = 0;
+    A.release_singular = true; // until a step fails otherwise
     while (fraction > 0)
     {
       const double next = std::max(0.0, fraction - step);
@@ -257,6 +260,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
         fraction = next;
         continue;
       }
+      A.release_singular = A.release_singular and r.singular;
       body.rollback();
       model.set_gate_support(fraction);
       // The last step, to no support, was a mechanism from
@@ -637,7 +641,13 @@ std::string tearing_text(const CollapseAnalysis& a)
 CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
 {
   const Mechanism& m = a.mechanism;
-  const std::string shape = m.found ? m.why : "no mechanism was recorded";
+  const std::string shape
+      = m.found ? m.why
+      : a.below_range and a.release_singular
+          ? "no mechanism was recorded: every step of the release met a singular tangent, so "
+            "some piece of what is left has no stiffness against a motion (no support: "
+            "docs/known_limits.md section 5)"
+          : "no mechanism was recorded";
   const std::string before = rounds_text(a);
   double fallen = 0;
   for (const CollapseRound& r : a.rounds_before)
@@ -709,6 +719,7 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                                                  : "the material's dilatancy angle"},
                       {"why", v.why},
                       {"newton_max_iterations", a.newton_max_iterations},
+                      {"apex_rounding", a.apex_rounding},
                       {"stalled_steps_retried", a.retry_stalled_steps},
                       {"method", "strength reduction (c and tan(phi) divided by F) with the gate open, "
                                  "from the filled state"},
@@ -717,6 +728,7 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                                                         : nlohmann::json()},
                       {"factor_of_safety_at_least", a.F_lo},
                       {"release_mechanism_at_F1", a.release_mechanism},
+                      {"release_failures_all_singular", a.below_range and a.release_singular},
                       {"factor_of_safety", a.below_range or !a.determined()
                                                ? nlohmann::json()
                                                : nlohmann::json(a.factor_of_safety())},

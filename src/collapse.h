@@ -41,6 +41,10 @@ struct CollapseSettings
   int release_mechanisms = 2;
   /// psi = phi in the release and the search ([opening] flow_rule).
   bool associated = true;
+  /// The yield surface's apex rounded (plasticity::MohrCoulomb::
+  /// apex_rounding, [opening] apex_rounding) in the release and the search;
+  /// with associated flow and the cut-off at the apex only.
+  double apex_rounding = 0;
   /// The Newton damping of the release and the search ([opening]
   /// line_search; its "auto" is plasticity::line_search_for(associated):
   /// set both together).
@@ -121,8 +125,12 @@ struct CollapseAnalysis
   /// held on a failed release step): it collapses, even where the search
   /// below F = 1 does not determine F.
   bool release_mechanism = false;
+  /// Every failed step of the last release tried was a confirmed singular
+  /// tangent (a piece without stiffness), none a mechanism by the criterion.
+  bool release_singular = false;
   plasticity::CollapseResult search;
   bool associated = true;          // the flow rule it used
+  double apex_rounding = 0;        // the rounding it used (0: sharp)
   /// Newton's cap per step and the retry of stalled steps it used: F is a
   /// lower bound that depends on both (docs/numerics.md).
   int newton_max_iterations = 0;

@@ -589,6 +589,8 @@ void HopperModel::set_plastic_parameters(bool elastic, double strength_factor)
     plasticity::MohrCoulomb mc{c[d] / strength_factor, phi, psi, std::nullopt};
     if (s.tension_cutoff < 1.0)
       mc.tensile_strength = s.tension_cutoff * mc.apex();
+    else if (_associated)
+      mc.apex_rounding = _apex_rounding;
     _points->set_cell(cell, plasticity::Elastic{E[d], s.nu}, mc);
   }
 }

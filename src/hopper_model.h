@@ -92,6 +92,9 @@ public:
   /// From now on psi = phi (reduced with it), whatever the material's
   /// dilatancy: the collapse search's associated flow rule.
   void set_associated_flow(bool on) { _associated = on; }
+  /// The apex rounding of the yield surface with associated flow
+  /// (plasticity::MohrCoulomb::apex_rounding; 0: the sharp surface).
+  void set_apex_rounding(double eps) { _apex_rounding = eps; }
   /// New powder: stress free in the current displacement.
   void place_cells(const std::vector<std::int32_t>& cells);
   void commit_state();
@@ -209,6 +212,7 @@ private:
   // Plasticity (null when elastic).
   PlasticSettings _plastic_settings;
   bool _associated = false;
+  double _apex_rounding = 0;
   std::unique_ptr<plasticity::MaterialPoints> _points;
   std::shared_ptr<dolfinx::fem::Function<T>> _point_stress, _point_tangent, _plastic_strain,
       _yield_flag, _multiplier;

@@ -206,6 +206,7 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
     settings.max_rounds = c.opening.max_rounds;
     settings.tearing = c.opening.tearing;
     settings.rest_continues = c.opening.rest_after_collapse == "continue";
+    settings.apex_rounding = c.opening.apex_rounding;
     settings.emptied_fraction = c.opening.mass_flow_fallen_fraction;
     settings.marginal_factor = c.opening.marginal_factor;
     run.collapse = collapse_in_rounds(model, solver, newton, c.geometry, settings);

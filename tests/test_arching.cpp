@@ -152,6 +152,38 @@ TEST(Arching, WideOutletCollapsesInALocalMechanismOverTheOutlet)
   EXPECT_NE(v.outcome, "undetermined");
 }
 
+TEST(Arching, WithTheApexRoundedFDoesNotDependOnNewtonsCap)
+{
+  // The sharp surface's apex is a vertex without stiffness; Newton near the
+  // limit stalls where points pass through it, so F rises with Newton's cap
+  // per step (docs/known_limits.md). Rounded (apex_rounding = 0.2), the
+  // converged steps take a few iterations and F is the same at a cap of 40
+  // as at 150. The rounded surface is inside the sharp one, so its F is at
+  // most the sharp one's (lower-bound theorem; the search's F_lo of either
+  // is a converged equilibrium).
+  const Case cs = shallow_bin(250.0);
+  CollapseSettings sharp;
+  const Opened o_sharp = open_at(cs, 0.25, sharp);
+  CollapseSettings rounded;
+  rounded.apex_rounding = 0.2;
+  rounded.criterion.max_iterations = 40;
+  const Opened o40 = open_at(cs, 0.25, rounded);
+  rounded.criterion.max_iterations = 150;
+  const Opened o150 = open_at(cs, 0.25, rounded);
+  // (Measured: sharp [0.697, 0.699], 150 Newton iterations over the
+  // converged steps, at most 119 in one; rounded [0.691, 0.693] at both
+  // caps, 39 iterations, at most 16.)
+  const CollapseAnalysis &S = o_sharp.collapse, &R40 = o40.collapse, &R150 = o150.collapse;
+  for (const CollapseAnalysis* A : {&S, &R40, &R150})
+    ASSERT_TRUE(A->determined() and !A->below_range and !A->stands);
+  EXPECT_NEAR(R40.factor_of_safety(), R150.factor_of_safety(),
+              rounded.criterion.relative_bracket * R150.factor_of_safety());
+  EXPECT_LE(R150.F_lo, S.F_hi);
+  EXPECT_GT(R150.F_lo, 0.97 * S.F_lo); // it weakens the powder near the apex only
+  EXPECT_LT(R40.search.max_newton_converged, 40);
+  EXPECT_LT(R40.search.newton_iterations, S.search.newton_iterations);
+}
+
 TEST(Arching, ACollapsedDomeFallsOutAndWhatIsLeftIsAnalysedAgain)
 {
   // Rounds: past the critical width the first dome collapses; its cells fall
@@ -246,6 +278,24 @@ TEST(Arching, TheRestAfterACollapseReachesTheSameLimitWhetherItRestartsOrGoesOn)
       << "restart [" << restart.F_lo << ", " << restart.F_hi << "], continue [" << goes_on.F_lo
       << ", " << goes_on.F_hi << "]";
   EXPECT_EQ(collapse_verdict(goes_on).outcome, collapse_verdict(restart).outcome);
+}
+
+TEST(Arching, ARemainderWithoutStiffnessSaysSoInItsVerdict)
+{
+  // The tearing test's coarse mesh with 12 rounds ended so: in the last
+  // round every release step, at every F down to F_min, met a singular
+  // tangent and no mechanism was recorded. No equilibrium (known_limits
+  // section 5), and the verdict says why, not only that none was found.
+  CollapseAnalysis A;
+  A.below_range = true;
+  A.F_hi = 0.1;
+  A.release_singular = true;
+  const CollapseVerdict v = collapse_verdict(A);
+  EXPECT_EQ(v.outcome, "flow");
+  EXPECT_THAT(v.why, HasSubstr("F < 0.10"));
+  EXPECT_THAT(v.why, HasSubstr("singular tangent"));
+  A.release_singular = false; // a failure of another kind among them
+  EXPECT_THAT(collapse_verdict(A).why, Not(HasSubstr("singular")));
 }
 
 TEST(Arching, AnArchWithin5PercentOfItsLimitIsReportedAtTheMargin)

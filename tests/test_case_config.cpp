@@ -161,10 +161,12 @@ TEST(CaseConfig, CollapseNewtonCapIsReadAndBounded)
   const Case c = read_case(edited_case("cap", "max_steps = 500",
                                        "max_steps = 500\nnewton_max_iterations = 300\n"
                                        "retry_stalled_steps = true\nmarginal_factor = 1.3\n"
-                                       "tearing = false\nrest_after_collapse = \"continue\""));
+                                       "tearing = false\nrest_after_collapse = \"continue\"\n"
+                                       "apex_rounding = 0.2"));
   EXPECT_EQ(c.opening.newton_max_iterations, 300);
   EXPECT_FALSE(c.opening.tearing);
   EXPECT_EQ(c.opening.rest_after_collapse, "continue");
+  EXPECT_EQ(c.opening.apex_rounding, 0.2);
   EXPECT_TRUE(c.opening.retry_stalled_steps);
   EXPECT_EQ(c.opening.marginal_factor, 1.3);
   const Case shipped = read_case(test::source("cases/case1.toml"));
@@ -172,6 +174,10 @@ TEST(CaseConfig, CollapseNewtonCapIsReadAndBounded)
   EXPECT_FALSE(shipped.opening.retry_stalled_steps);
   EXPECT_TRUE(shipped.opening.tearing);
   EXPECT_EQ(shipped.opening.rest_after_collapse, "restart");
+  EXPECT_EQ(shipped.opening.apex_rounding, 0.0);
+  EXPECT_THAT(error_of(edited_case("round", "max_steps = 500",
+                                   "max_steps = 500\napex_rounding = 0.7")),
+              HasSubstr("apex_rounding"));
   EXPECT_THAT(error_of(edited_case("rest", "max_steps = 500",
                                    "max_steps = 500\nrest_after_collapse = \"zero\"")),
               HasSubstr("rest_after_collapse"));

@@ -408,6 +408,247 @@ bool is_elastic(const Planes& P, const Vec3& x)
 }
 
 // Sorted descending with a permutation: xs[k] = x[perm[k]].
+// --- the rounded surface (MohrCoulomb::apex_rounding) -----------------------
+//
+// f_j(y) = sin(phi) s_m(y) + sqrt(R_j(y)^2 + A^2) - c cos(phi), A = eps c cos(phi),
+// with R_j linear: R_j = g_j . y. j = 0 is the sorted sextant's surface
+// (g = (1/2 + s/6, -s/3, -1/2 + s/6), s = sin(phi)); j = 1 the one with y1 and
+// y2 swapped (it meets j = 0 on the left edge y1 = y2), j = 2 with y2 and y3
+// swapped (the right edge). Gradient n_j = (s/3) 1 + R_j / sqrt(R_j^2 + A^2) g_j,
+// Hessian H_j = A^2 / (R_j^2 + A^2)^(3/2) g_j g_j^T. Associated flow.
+//
+// Return with the active surfaces S (the main one; or it and one neighbour,
+// an edge): y - x + sum_S dl_j D n_j(y) = 0, f_j(y) = 0, by Newton on
+// (y, dl) from (x, 0). The main surface is tried first; where its y leaves
+// the ordering, the edge it crosses. Consistent tangent (implicit
+// differentiation): with M = (I + sum dl_j D H_j)^-1 and N = [n_j],
+//   dy/dx = M - M D N (N^T M D N)^-1 N^T M.
+namespace rounded
+{
+struct Surface
+{
+  Vec3 g{};
+};
+
+struct Params
+{
+  double s = 0, A = 0, ccos = 0, lambda = 0, mu = 0;
+  std::array<Vec3, 3> g{};
+};
+
+Params params(const Elastic& el, const MohrCoulomb& mc)
+{
+  Params P;
+  P.s = std::sin(mc.phi);
+  P.ccos = mc.c * std::cos(mc.phi);
+  P.A = mc.apex_rounding * P.ccos;
+  P.lambda = el.lambda();
+  P.mu = el.mu();
+  const double s = P.s;
+  P.g[0] = {0.5 + s / 6, -s / 3, -0.5 + s / 6};
+  P.g[1] = {-s / 3, 0.5 + s / 6, -0.5 + s / 6};
+  P.g[2] = {0.5 + s / 6, -0.5 + s / 6, -s / 3};
+  return P;
+}
+
+double value(const Params& P, int j, const Vec3& y)
+{
+  const double R = dot(P.g[j], y);
+  return P.s * (y[0] + y[1] + y[2]) / 3 + std::hypot(R, P.A) - P.ccos;
+}
+
+Vec3 normal(const Params& P, int j, const Vec3& y, double& h)
+{
+  const double R = dot(P.g[j], y), q = std::hypot(R, P.A);
+  const double w = q > 0 ? R / q : 0.0;
+  h = q > 0 ? P.A * P.A / (q * q * q) : 0.0; // H_j = h g g^T
+  Vec3 n{};
+  for (int i = 0; i < 3; ++i)
+    n[i] = P.s / 3 + w * P.g[j][i];
+  return n;
+}
+
+Mat3 D_matrix(const Params& P)
+{
+  Mat3 D{};
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k)
+      D[i][k] = P.lambda + (i == k ? 2 * P.mu : 0.0);
+  return D;
+}
+
+/// R >= 0 with R (1 + c1 / sqrt(R^2 + A^2)) = Rt (Rt >= 0, c1 >= 0): the
+/// left side rises monotonically from 0, so Newton safeguarded by bisection.
+double shrink(double Rt, double c1, double A)
+{
+  if (Rt <= 0)
+    return 0;
+  double lo = 0, hi = Rt, R = Rt / (1 + c1 / std::hypot(Rt, A));
+  for (int it = 0; it < 100; ++it)
+  {
+    const double q = std::hypot(R, A), F = R * (1 + c1 / q) - Rt;
+    (F > 0 ? hi : lo) = R;
+    if (std::abs(F) <= 1e-15 * Rt or hi - lo <= 1e-15 * Rt)
+      break;
+    const double dF = 1 + c1 * A * A / (q * q * q);
+    double next = R - F / dF;
+    if (!(next > lo and next < hi))
+      next = 0.5 * (lo + hi);
+    R = next;
+  }
+  return R;
+}
+
+/// The return to the surfaces S = {0} (main), {0, 1} (left edge) or {0, 2}
+/// (right edge), reduced to one equation in Lambda = sum dl: the volumetric
+/// part of every flow vector is the same, (s/3) 1, and their deviatoric
+/// parts scale with one w = R / sqrt(R^2 + A^2) (on an edge R_0 = R_j).
+/// With D (s/3) 1 = K s 1 and D g = 2 mu g (g deviatoric):
+///   main:  y = x - Lambda K s 1 - 2 mu Lambda w g_0,
+///          R = g_0 . y  =>  R (1 + 2 mu |g_0|^2 Lambda / q) = R_0(x);
+///   edge:  the tie (y1 = y2, or y2 = y3) fixes w (dl_0 - dl_j) = dx / (mu gamma),
+///          gamma = (g_0 - g_j) . (e1 - e2) (resp. e2 - e3), so again
+///          R (1 + mu (G_00 + G_0j) Lambda / q) = R_0(x) - dx (G_00 - G_0j) / gamma.
+/// Then f(Lambda) = s (s_m(x) - Lambda K s) + sqrt(R^2 + A^2) - c cos(phi) falls
+/// monotonically: Newton safeguarded by bisection on [0, f(0) / (K s^2)].
+bool project(const Params& P, const Vec3& x, const std::vector<int>& S, Vec3& y,
+             std::array<double, 2>& dl, double scale)
+{
+  const double s = P.s, K = P.lambda + 2 * P.mu / 3, mu = P.mu;
+  const Vec3& g0 = P.g[S[0]];
+  const double sm = (x[0] + x[1] + x[2]) / 3, R0 = dot(g0, x);
+  double kappa = 2 * mu * dot(g0, g0), Rt = R0, dx = 0, gamma = 1;
+  const bool edge = S.size() == 2;
+  if (edge)
+  {
+    const Vec3& gj = P.g[S[1]];
+    const int i1 = S[1] == 1 ? 0 : 1, i2 = i1 + 1; // the tied pair
+    dx = x[i1] - x[i2];
+    gamma = (g0[i1] - g0[i2]) - (gj[i1] - gj[i2]);
+    const double Gaa = dot(g0, g0), Gab = dot(g0, gj);
+    kappa = mu * (Gaa + Gab);
+    Rt = R0 - dx * (Gaa - Gab) / gamma;
+  }
+  if (Rt < 0)
+    return false;
+  auto f_of = [&](double L, double& R)
+  {
+    R = shrink(Rt, kappa * L, P.A);
+    return s * (sm - L * K * s) + std::hypot(R, P.A) - P.ccos;
+  };
+  double R = Rt;
+  const double f0 = f_of(0.0, R);
+  if (!(f0 > 0))
+    return false;
+  double lo = 0, hi = f0 / (K * s * s), L = 0.5 * hi;
+  for (int it = 0; it < 200; ++it)
+  {
+    const double f = f_of(L, R);
+    (f > 0 ? lo : hi) = L;
+    if (std::abs(f) <= 1e-14 * scale or hi - lo <= 1e-16 * hi)
+      break;
+    const double q = std::hypot(R, P.A);
+    const double dR = -(R * kappa / q) / (1 + kappa * L * P.A * P.A / (q * q * q));
+    const double df = -K * s * s + (R / q) * dR;
+    double next = L - f / df;
+    if (!(next > lo and next < hi))
+      next = 0.5 * (lo + hi);
+    L = next;
+  }
+  f_of(L, R);
+  const double q = std::hypot(R, P.A), w = q > 0 ? R / q : 0.0;
+  if (!edge)
+  {
+    dl = {L, 0.0};
+    for (int i = 0; i < 3; ++i)
+      y[i] = x[i] - L * K * s - 2 * mu * L * w * g0[i];
+    return true;
+  }
+  if (!(w > 0))
+    return false;
+  const double diff = dx / (mu * gamma * w); // dl_0 - dl_j
+  dl = {0.5 * (L + diff), 0.5 * (L - diff)};
+  const Vec3& gj = P.g[S[1]];
+  for (int i = 0; i < 3; ++i)
+    y[i] = x[i] - L * K * s - 2 * mu * w * (dl[0] * g0[i] + dl[1] * gj[i]);
+  return true;
+}
+
+/// dy/dx at the converged (y, dl) of `project`.
+Mat3 tangent(const Params& P, const std::vector<int>& S, const Vec3& y,
+             const std::array<double, 2>& dl)
+{
+  const int m = int(S.size());
+  const Mat3 D = D_matrix(P);
+  // B = I + sum dl_a h_a D g_a g_a^T, M = B^-1 (3x3, by columns).
+  std::array<std::array<double, 3>, 3> B{};
+  std::array<Vec3, 2> nj{};
+  for (int i = 0; i < 3; ++i)
+    B[i][i] = 1.0;
+  for (int a = 0; a < m; ++a)
+  {
+    double h = 0;
+    nj[a] = normal(P, S[a], y, h);
+    Vec3 Dg{};
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k)
+        Dg[i] += D[i][k] * P.g[S[a]][k];
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k)
+        B[i][k] += dl[a] * h * Dg[i] * P.g[S[a]][k];
+  }
+  Mat3 M{};
+  for (int col = 0; col < 3; ++col)
+  {
+    std::array<double, 3> e{}, v{};
+    e[col] = 1.0;
+    solve(3, B, e, v);
+    for (int i = 0; i < 3; ++i)
+      M[i][col] = v[i];
+  }
+  // G = M D N (3 x m), S_ = N^T G (m x m), J = M - G S_^-1 N^T M.
+  std::array<Vec3, 2> G{};
+  for (int a = 0; a < m; ++a)
+  {
+    Vec3 Dn{};
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k)
+        Dn[i] += D[i][k] * nj[a][k];
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k)
+        G[a][i] += M[i][k] * Dn[k];
+  }
+  double Sm[2][2] = {{0, 0}, {0, 0}};
+  for (int a = 0; a < m; ++a)
+    for (int b = 0; b < m; ++b)
+      Sm[a][b] = dot(nj[a], G[b]);
+  double Si[2][2];
+  if (m == 1)
+    Si[0][0] = 1.0 / Sm[0][0];
+  else
+  {
+    const double det = Sm[0][0] * Sm[1][1] - Sm[0][1] * Sm[1][0];
+    Si[0][0] = Sm[1][1] / det;
+    Si[1][1] = Sm[0][0] / det;
+    Si[0][1] = -Sm[0][1] / det;
+    Si[1][0] = -Sm[1][0] / det;
+  }
+  // N^T M (m x 3)
+  std::array<Vec3, 2> NM{};
+  for (int a = 0; a < m; ++a)
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < 3; ++i)
+        NM[a][k] += nj[a][i] * M[i][k];
+  Mat3 J = M;
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < m; ++a)
+        for (int b = 0; b < m; ++b)
+          J[i][k] -= G[a][i] * Si[a][b] * NM[b][k];
+  return J;
+}
+} // namespace rounded
+
 std::array<int, 3> sort_desc(const Vec3& x)
 {
   std::array<int, 3> p{0, 1, 2};
@@ -455,6 +696,12 @@ double MohrCoulomb::apex() const
 
 double MohrCoulomb::tension() const { return tensile_strength ? *tensile_strength : apex(); }
 
+bool MohrCoulomb::rounded() const
+{
+  return apex_rounding > 0 and phi > 0 and psi == phi and c > 0
+         and (!tensile_strength or *tensile_strength >= apex());
+}
+
 void MohrCoulomb::validate() const
 {
   if (!(std::isfinite(c) && c >= 0))
@@ -463,6 +710,8 @@ void MohrCoulomb::validate() const
     throw std::invalid_argument("plasticity: friction angle must be in [0, 90) deg");
   if (!(psi >= 0 && psi <= phi))
     throw std::invalid_argument("plasticity: dilatancy angle must be in [0, phi]");
+  if (!(apex_rounding >= 0 && apex_rounding < 1))
+    throw std::invalid_argument("plasticity: apex rounding must be in [0, 1)");
   if (tensile_strength)
   {
     const double t = *tensile_strength, a = apex();
@@ -539,8 +788,59 @@ std::vector<PrincipalReturn> consistent_returns(const Vec3& x, const Elastic& el
   return out;
 }
 
+PrincipalReturn return_principal_rounded(const Vec3& x, const Elastic& el, const MohrCoulomb& mc)
+{
+  const rounded::Params P = rounded::params(el, mc);
+  if (rounded::value(P, 0, x) <= 0)
+    return elastic_return(x);
+  const double scale = std::max({std::abs(x[0]), std::abs(x[2]), mc.c, 1e-300});
+  const double tol = 1e-10 * scale;
+  // The main surface; where its result leaves the ordering, the edge.
+  const std::array<std::vector<int>, 3> sets{std::vector<int>{0}, std::vector<int>{0, 1},
+                                             std::vector<int>{0, 2}};
+  for (int k = 0; k < 3; ++k)
+  {
+    Vec3 y;
+    std::array<double, 2> dl;
+    if (!rounded::project(P, x, sets[k], y, dl, scale))
+      continue;
+    if (dl[0] < -tol or (k > 0 and dl[1] < -tol))
+      continue;
+    if (k == 0 and (y[0] < y[1] - tol or y[1] < y[2] - tol))
+      continue;
+    if (k == 1 and y[1] < y[2] - tol)
+      continue;
+    if (k == 2 and y[0] < y[1] - tol)
+      continue;
+    PrincipalReturn r;
+    if (k == 1)
+      y[0] = y[1] = 0.5 * (y[0] + y[1]);
+    if (k == 2)
+      y[1] = y[2] = 0.5 * (y[1] + y[2]);
+    r.y = y;
+    r.J = rounded::tangent(P, sets[k], y, dl);
+    r.dep = Dinv_times(el, Vec3{x[0] - y[0], x[1] - y[1], x[2] - y[2]});
+    r.multipliers[M] = std::max(dl[0], 0.0);
+    if (k == 1)
+      r.multipliers[M12] = std::max(dl[1], 0.0);
+    if (k == 2)
+      r.multipliers[M23] = std::max(dl[1], 0.0);
+    r.region = k == 0 ? Region::mc_plane : k == 1 ? Region::mc_left_edge : Region::mc_right_edge;
+    r.tie12 = k == 1;
+    r.tie23 = k == 2;
+    return r;
+  }
+  // (Not expected: the sharp surface's return, which lies within
+  // eps c cos(phi) of it.)
+  MohrCoulomb sharp = mc;
+  sharp.apex_rounding = 0;
+  return return_principal(x, el, sharp);
+}
+
 PrincipalReturn return_principal(const Vec3& x, const Elastic& el, const MohrCoulomb& mc)
 {
+  if (mc.rounded())
+    return return_principal_rounded(x, el, mc);
   const Planes P = make_planes(mc);
   if (is_elastic(P, x))
     return elastic_return(x);

@@ -73,6 +73,21 @@ struct MohrCoulomb
   /// (for phi = 0 the apex is at infinity and there is then no cut-off).
   /// Must satisfy 0 <= t <= apex.
   std::optional<double> tensile_strength;
+  /// Rounding of the apex, eps in [0, 1): 0 is the sharp surface above. For
+  /// eps > 0, associated flow (psi = phi) and the cut-off at the apex, the
+  /// surface is the hyperbolic one of Abbo & Sloan (1995) with the MC
+  /// deviatoric section kept,
+  ///   f = s_m sin(phi) + sqrt(R^2 + (eps c cos(phi))^2) - c cos(phi),
+  ///   R = (s1 - s3)/2 + (s1 + s3 - 2 s2) sin(phi)/6  (f = MC/2 for eps = 0),
+  /// smooth at its tip (1 - eps) c cot(phi) and within eps c cos(phi) of MC
+  /// (less than 0.2 % of the shear strength where s_m <= 0, for eps 0.05).
+  /// The apex is a vertex of the sharp surface, whose return has no
+  /// stiffness; Newton near a limit load stalls where points pass through
+  /// it (docs/numerics.md). Otherwise (psi < phi, a lower cut-off) eps is
+  /// ignored.
+  double apex_rounding = 0;
+  /// Whether apex_rounding applies (see there).
+  bool rounded() const;
 
   static MohrCoulomb from_degrees(double c, double phi_deg, double psi_deg,
                                   std::optional<double> t = std::nullopt);
@@ -170,6 +185,10 @@ struct PrincipalReturn
   bool tie23 = false;
 };
 PrincipalReturn return_principal(const Vec3& x, const Elastic& el, const MohrCoulomb& mc);
+/// The return on the rounded surface (MohrCoulomb::apex_rounding), which
+/// return_principal calls where it applies.
+PrincipalReturn return_principal_rounded(const Vec3& x, const Elastic& el,
+                                         const MohrCoulomb& mc);
 /// Every candidate region whose return is consistent (multipliers >= 0, the
 /// result on the surface with the ordering kept), elastic included. The
 /// regions partition principal stress space when this has exactly one entry

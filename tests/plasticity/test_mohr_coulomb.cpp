@@ -913,3 +913,150 @@ TEST(MohrCoulombParameters, InvalidInputThrows)
                std::invalid_argument);
   EXPECT_NO_THROW(return_map(s, kEl, MohrCoulomb::from_degrees(kC, 30, 30, 0.0)));
 }
+
+// --- the rounded apex (MohrCoulomb::apex_rounding) ------------------------------
+
+namespace
+{
+/// The rounded surface from its definition, for sorted s1 >= s2 >= s3:
+/// sin(phi) s_m + sqrt(R^2 + (eps c cos phi)^2) - c cos(phi).
+double rounded_f(const Vec3& s, const MohrCoulomb& mc)
+{
+  const double sp = std::sin(mc.phi), cc = mc.c * std::cos(mc.phi);
+  const double R = 0.5 * (s[0] - s[2]) + (s[0] + s[2] - 2 * s[1]) * sp / 6;
+  return sp * (s[0] + s[1] + s[2]) / 3 + std::hypot(R, mc.apex_rounding * cc) - cc;
+}
+MohrCoulomb rounded_mc(double eps)
+{
+  MohrCoulomb mc = MohrCoulomb::from_degrees(200, 31, 31);
+  mc.apex_rounding = eps;
+  return mc;
+}
+} // namespace
+
+// Associated flow on the rounded surface: the return lands on it, keeps the
+// ordering, and is the closest admissible point in the complementary-energy
+// norm (random trials over all regions, tension beyond the apex included).
+TEST(MohrCoulombRounded, ReturnIsTheClosestPointOnTheSurface)
+{
+  const MohrCoulomb mc = rounded_mc(0.05);
+  ASSERT_TRUE(mc.rounded());
+  auto energy = [](const Vec3& d)
+  {
+    const double tr = d[0] + d[1] + d[2];
+    double s = 0;
+    for (int i = 0; i < 3; ++i)
+      s += d[i] * ((1 + kEl.nu) * d[i] - kEl.nu * tr) / kEl.E;
+    return s;
+  };
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> wide(-3000, 1500);
+  std::normal_distribution<double> small(0, 20);
+  int plastic = 0;
+  for (int n = 0; n < 2000; ++n)
+  {
+    Vec3 x{wide(gen), wide(gen), wide(gen)};
+    if (n % 10 == 0) // near the hydrostatic axis, beyond the tip
+      x = Vec3{400 + small(gen), 400 + small(gen), 400 + small(gen)};
+    std::sort(x.begin(), x.end(), std::greater<>());
+    const auto pr = detail::return_principal(x, kEl, mc);
+    if (pr.region == Region::elastic)
+    {
+      EXPECT_LE(rounded_f(x, mc), 0);
+      continue;
+    }
+    ++plastic;
+    EXPECT_NEAR(rounded_f(pr.y, mc), 0, 1e-9 * mc.c);
+    EXPECT_GE(pr.y[0], pr.y[1] - 1e-9 * mc.c);
+    EXPECT_GE(pr.y[1], pr.y[2] - 1e-9 * mc.c);
+    const double d0 = energy({x[0] - pr.y[0], x[1] - pr.y[1], x[2] - pr.y[2]});
+    for (int m = 0; m < 100; ++m)
+    {
+      Vec3 z = m % 2 ? Vec3{wide(gen), wide(gen), wide(gen)}
+                     : Vec3{pr.y[0] + small(gen), pr.y[1] + small(gen), pr.y[2] + small(gen)};
+      std::sort(z.begin(), z.end(), std::greater<>());
+      if (rounded_f(z, mc) > 0)
+        continue;
+      EXPECT_GE(energy({x[0] - z[0], x[1] - z[1], x[2] - z[2]}), d0 * (1 - 1e-9))
+          << to_string(pr.region);
+    }
+  }
+  EXPECT_GT(plastic, 1000);
+}
+
+// The consistent tangent of the rounded return against central differences
+// of the whole update, on the surface, its two edges and near the tip.
+TEST(MohrCoulombRounded, TangentMatchesFiniteDifferences)
+{
+  const MohrCoulomb mc = rounded_mc(0.05);
+  const double apex = mc.apex();
+  const std::vector<std::pair<std::string, Vec3>> trials{
+      {"plane", {100, -300, -900}},
+      {"left edge", {200, 150, -900}},
+      {"right edge", {100, -700, -720}},
+      {"near the tip", {1.4 * apex, 1.3 * apex, 1.2 * apex}}};
+  // (Not exactly on the hydrostatic axis: R is the hexagon's radius, whose
+  // square has no second derivative there, so neither has the return.)
+  std::vector<Region> seen;
+  for (const auto& [name, x] : trials)
+    for (int zz = 0; zz < 3; ++zz)
+      for (double theta : {0.37, 1.9})
+      {
+        const Vec4 trial = embed(x, zz, theta);
+        const Result r = update(kSigmaN, strain_increment_for(trial), kEl, mc);
+        seen.push_back(r.region);
+        const Mat4 Tfd = fd_tangent(kSigmaN, strain_increment_for(trial), mc, 1e-7);
+        const double scale = maxabs(elastic_matrix(kEl));
+        for (int i = 0; i < 4; ++i)
+          for (int j = 0; j < 4; ++j)
+            EXPECT_NEAR(r.tangent[i][j], Tfd[i][j], 1e-5 * scale)
+                << name << " zz=" << zz << " (" << i << "," << j << ") "
+                << to_string(r.region);
+      }
+  for (Region g : {Region::mc_plane, Region::mc_left_edge, Region::mc_right_edge})
+    EXPECT_NE(std::find(seen.begin(), seen.end(), g), seen.end()) << to_string(g);
+}
+
+// What the rounding is for: beyond the apex the sharp return goes to the
+// apex vertex, where the tangent is zero; the rounded one goes to the smooth
+// tip, (1 - eps) c cot(phi), with stiffness left. Far from the apex the two
+// surfaces agree to eps^2 / 2 of the shear strength.
+TEST(MohrCoulombRounded, TheTipIsSmoothAndFarFromItTheSurfaceIsMohrCoulomb)
+{
+  const double eps = 0.05;
+  const MohrCoulomb mc = rounded_mc(eps), sharp = MohrCoulomb::from_degrees(200, 31, 31);
+  const double a = sharp.apex();
+  const Vec4 trial = embed({1.5 * a, 1.5 * a, 1.5 * a}, 2, 0.0);
+  const Result rs = return_map(trial, kEl, sharp), rr = return_map(trial, kEl, mc);
+  EXPECT_EQ(rs.region, Region::mc_apex);
+  EXPECT_NEAR(maxabs(rs.tangent), 0, 1e-9 * maxabs(elastic_matrix(kEl)));
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(rr.principal[i], (1 - eps) * a, 1e-9 * a);
+  // Shear stiffness at the tip: the surface is curved there, not a vertex.
+  EXPECT_GT(rr.tangent[3][3], 1e-3 * elastic_matrix(kEl)[3][3]);
+  // Uniaxial compression strength: 2 c cos(phi) / (1 - sin(phi)) for MC.
+  const double sp = std::sin(mc.phi), sc = 2 * mc.c * std::cos(mc.phi) / (1 - sp);
+  // On the meridian (0, 0, -q): f = -q s/3 + sqrt(R^2 + A^2) - c cos(phi),
+  // R = q/2 - q s/6; solved by bisection for the rounded one.
+  double lo = 0, hi = 2 * sc;
+  for (int k = 0; k < 200; ++k)
+  {
+    const double q = 0.5 * (lo + hi);
+    (rounded_f({0, 0, -q}, mc) > 0 ? hi : lo) = q;
+  }
+  EXPECT_LT(lo, sc);
+  EXPECT_NEAR(lo / sc, 1.0, 0.5 * eps * eps);
+  // eps -> 0 is the sharp surface.
+  const MohrCoulomb tiny = rounded_mc(1e-9);
+  std::mt19937 gen(3);
+  std::uniform_real_distribution<double> wide(-3000, 200);
+  for (int n = 0; n < 200; ++n)
+  {
+    Vec3 x{wide(gen), wide(gen), wide(gen)};
+    std::sort(x.begin(), x.end(), std::greater<>());
+    const auto p0 = detail::return_principal(x, kEl, sharp);
+    const auto p1 = detail::return_principal(x, kEl, tiny);
+    for (int i = 0; i < 3; ++i)
+      EXPECT_NEAR(p1.y[i], p0.y[i], 1e-6 * mc.c) << to_string(p0.region);
+  }
+}

@@ -10,7 +10,7 @@ steps, the seconds of the release, the search and the whole run.
 
     python3 bench/apex_rounding.py [--hopper build/hopper] [--quick]
 
---quick: M1 only (about 1.5 min).
+--quick: M1 only, with Coulomb and with frictionless walls (about 2 min).
 """
 import argparse
 import csv
@@ -25,7 +25,9 @@ ROOT = Path(__file__).resolve().parent.parent
 RUNS = ROOT / "bench" / "runs" / "apex_rounding"
 RESULTS = ROOT / "bench" / "results"
 CASE = ROOT / "cases" / "case1_collapse.toml"
-MESHES = {"M1 40/10 mm": "[mesh]\nsize_bulk = 0.04\nsize_outlet = 0.01\nsize_transition = 0.01\n",
+M1 = "[mesh]\nsize_bulk = 0.04\nsize_outlet = 0.01\nsize_transition = 0.01\n"
+MESHES = {"M1 40/10 mm": M1,
+          "M1, frictionless walls": M1 + '[walls]\ncondition = "slip"\n',
           "M2 20/5 mm (the case's)": ""}
 VARIANTS = [("sharp", 0.0, 150), ("eps 0.1", 0.1, 40), ("eps 0.2", 0.2, 40), ("eps 0.2", 0.2, 150)]
 
@@ -65,6 +67,8 @@ def main():
         if a.quick and not mesh_name.startswith("M1"):
             continue
         for name, eps, cap in VARIANTS:
+            if "frictionless" in mesh_name and cap == 150 and eps > 0:
+                continue
             r = run(a.hopper, mesh_name, mesh, eps, cap)
             r.update({"mesh": mesh_name, "surface": name, "cap": cap})
             rows.append(r)

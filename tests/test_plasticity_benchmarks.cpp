@@ -165,3 +165,20 @@ TEST(PlasticBenchmark, SlopeStrengthReductionAssociatedP2)
   EXPECT_TRUE(r.confirmed);
   EXPECT_EQ(r.unclassified, 0);
 }
+
+// The rounded apex (MohrCoulomb::apex_rounding) on the same associated
+// slope: the slope fails in shear under compression, far from the apex, so
+// rounding it (eps 0.2) must leave F where the sharp surface has it (and
+// not above: the rounded surface is inside the sharp one).
+TEST(PlasticBenchmark, SlopeWithTheApexRoundedKeepsItsFactorOfSafety)
+{
+  const CollapseResult sharp = slope_factor_of_safety(2, 2, false, true);
+  const CollapseResult rounded = slope_factor_of_safety(2, 2, false, true, 0.2);
+  std::cout << "sharp F in [" << sharp.lo << ", " << sharp.hi << "], " << sharp.steps
+            << " solves, " << sharp.newton_iterations << " Newton iterations; rounded in ["
+            << rounded.lo << ", " << rounded.hi << "], " << rounded.steps << " solves, "
+            << rounded.newton_iterations << "\n";
+  EXPECT_TRUE(rounded.confirmed);
+  EXPECT_LE(rounded.lo, sharp.hi);
+  EXPECT_NEAR(rounded.value() / sharp.value(), 1.0, 0.01);
+}

@@ -367,7 +367,8 @@ CollapseResult vertical_cut(int degree, int level, bool verbose)
   return R;
 }
 
-CollapseResult slope_factor_of_safety(int degree, int level, bool verbose, bool associated)
+CollapseResult slope_factor_of_safety(int degree, int level, bool verbose, bool associated,
+                                      double apex_rounding)
 {
   MPI_Comm comm = MPI_COMM_WORLD;
   const double H = 1, gamma = 1, c = 0.05 * gamma * H, phi = 20.0 * M_PI / 180.0;
@@ -377,7 +378,7 @@ CollapseResult slope_factor_of_safety(int degree, int level, bool verbose, bool 
   auto reduced = [&](double F)
   {
     const double phi_F = std::atan(std::tan(phi) / F);
-    return MohrCoulomb{c / F, phi_F, associated ? phi_F : 0.0, {}};
+    return MohrCoulomb{c / F, phi_F, associated ? phi_F : 0.0, {}, apex_rounding};
   };
   PlasticProblem P(mesh, degree, el, reduced(1.0));
   const double eps = 1e-9;

@@ -149,8 +149,9 @@ CollapseResult vertical_cut(int degree, int level, bool verbose = false);
 /// Griffiths & Lane (1999) 2:1 slope, phi = 20 deg, psi = 0,
 /// c / (gamma H) = 0.05, no foundation layer (rigid rough base at the toe):
 /// the strength-reduction factor of safety.
-/// associated: psi = phi (both reduced) instead of psi = 0.
+/// associated: psi = phi (both reduced) instead of psi = 0; then
+/// apex_rounding (MohrCoulomb::apex_rounding) rounds the apex.
 CollapseResult slope_factor_of_safety(int degree, int level, bool verbose = false,
-                                      bool associated = false);
+                                      bool associated = false, double apex_rounding = 0);
 
 } // namespace hopper::plasticity

@@ -44,6 +44,31 @@ struct Opened
   ArchReference arch;
 };
 
+/// The filled state of a model (its material points, displacement and
+/// powder), to analyse the same filled hopper more than once.
+struct FilledSnapshot
+{
+  explicit FilledSnapshot(HopperModel& model)
+      : points(model.points().committed()),
+        u(model.displacement()->x()->array().begin(), model.displacement()->x()->array().end()),
+        powder(model.active_cells())
+  {
+  }
+  /// Back to it, with the gate closed.
+  void restore(HopperModel& model) const
+  {
+    model.points().restore(points);
+    auto x = model.displacement()->x()->mutable_array();
+    std::copy(u.begin(), u.end(), x.begin());
+    model.set_gate_closed(true);
+    model.set_active_cells(powder);
+    model.refresh_state();
+  }
+  plasticity::MaterialPoints::Committed points;
+  std::vector<double> u;
+  std::vector<std::int32_t> powder;
+};
+
 /// The area of the active cells (all ranks), and of what fell in the rounds.
 double active_area(const HopperModel& model)
 {
@@ -243,18 +268,10 @@ TEST(Arching, TheRestAfterACollapseReachesTheSameLimitWhetherItRestartsOrGoesOn)
   LinearSolver solver(MPI_COMM_WORLD, "rr_", test::direct_solver_options());
   HopperModel model(hm, c);
   test::fill(model, solver, c);
-  const auto filled = model.points().committed();
-  const auto u0 = model.displacement()->x()->array();
-  const std::vector<double> u_filled(u0.begin(), u0.end());
-  const std::vector<std::int32_t> powder = model.active_cells();
+  const FilledSnapshot filled(model);
   auto two_rounds = [&](bool continues)
   {
-    model.points().restore(filled);
-    auto u = model.displacement()->x()->mutable_array();
-    std::copy(u_filled.begin(), u_filled.end(), u.begin());
-    model.set_gate_closed(true);
-    model.set_active_cells(powder);
-    model.refresh_state();
+    filled.restore(model);
     CollapseSettings settings;
     settings.max_rounds = 2;
     settings.rest_continues = continues;
@@ -518,10 +535,7 @@ TEST(Arching, CellsAtTheTensionCutOffOnTheCavitySurfaceTearOff)
   LinearSolver solver(MPI_COMM_WORLD, "at_", test::direct_solver_options());
   HopperModel model(hm, cs);
   test::fill(model, solver, cs);
-  const auto filled = model.points().committed();
-  const auto u0 = model.displacement()->x()->array();
-  const std::vector<double> u_filled(u0.begin(), u0.end());
-  const std::vector<std::int32_t> powder = model.active_cells();
+  const FilledSnapshot filled(model);
 
   CollapseSettings settings;
   settings.max_rounds = 4;
@@ -557,12 +571,7 @@ TEST(Arching, CellsAtTheTensionCutOffOnTheCavitySurfaceTearOff)
   EXPECT_NEAR(active_area(model) + fallen_area(A), A.filled_area, 1e-9 * A.filled_area);
 
   // Tearing does not change the first round: without it, the same bracket.
-  model.points().restore(filled);
-  auto u = model.displacement()->x()->mutable_array();
-  std::copy(u_filled.begin(), u_filled.end(), u.begin());
-  model.set_gate_closed(true);
-  model.set_active_cells(powder);
-  model.refresh_state();
+  filled.restore(model);
   settings.tearing = false;
   settings.max_rounds = 1;
   const CollapseAnalysis B = collapse_in_rounds(model, solver, test::newton(cs), cs.geometry,

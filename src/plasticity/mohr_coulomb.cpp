@@ -425,11 +425,6 @@ bool is_elastic(const Planes& P, const Vec3& x)
 //   dy/dx = M - M D N (N^T M D N)^-1 N^T M.
 namespace rounded
 {
-struct Surface
-{
-  Vec3 g{};
-};
-
 struct Params
 {
   double s = 0, A = 0, ccos = 0, lambda = 0, mu = 0;

@@ -656,16 +656,21 @@ TEST(MohrCoulombRegions, PartitionPrincipalSpace)
 // complementary-energy norm |x - y|_{D^-1}. Compared with random admissible
 // principal stresses (any ordering) and with small admissible perturbations
 // of the answer.
+namespace
+{
+/// The complementary energy norm (squared) of a principal stress difference.
+double energy(const Vec3& d)
+{
+  const double tr = d[0] + d[1] + d[2];
+  double s = 0;
+  for (int i = 0; i < 3; ++i)
+    s += d[i] * ((1 + kEl.nu) * d[i] - kEl.nu * tr) / kEl.E;
+  return s;
+}
+} // namespace
+
 TEST(MohrCoulombRegions, AssociatedReturnIsTheClosestPoint)
 {
-  auto energy = [](const Vec3& d)
-  {
-    const double tr = d[0] + d[1] + d[2];
-    double s = 0;
-    for (int i = 0; i < 3; ++i)
-      s += d[i] * ((1 + kEl.nu) * d[i] - kEl.nu * tr) / kEl.E;
-    return s;
-  };
   for (std::optional<double> t : {std::optional<double>(kT), std::optional<double>()})
   {
     const MohrCoulomb mc = MohrCoulomb::from_degrees(kC, 30, 30, t);
@@ -941,14 +946,6 @@ TEST(MohrCoulombRounded, ReturnIsTheClosestPointOnTheSurface)
 {
   const MohrCoulomb mc = rounded_mc(0.05);
   ASSERT_TRUE(mc.rounded());
-  auto energy = [](const Vec3& d)
-  {
-    const double tr = d[0] + d[1] + d[2];
-    double s = 0;
-    for (int i = 0; i < 3; ++i)
-      s += d[i] * ((1 + kEl.nu) * d[i] - kEl.nu * tr) / kEl.E;
-    return s;
-  };
   std::mt19937 gen(7);
   std::uniform_real_distribution<double> wide(-3000, 1500);
   std::normal_distribution<double> small(0, 20);

@@ -1,6 +1,8 @@
 #include "case_config.h"
 #include "config_reader.h"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <limits>
 
@@ -253,6 +255,19 @@ Case read_case(const std::filesystem::path& file)
     op.fail("consolidation", "= \"flow\" is the strength of the collapse analysis (model = "
                              "\"collapse\", enabled = true); the brittle cascade uses the "
                              "filling's history");
+  // The rounded return exists for associated flow with the cut-off at the
+  // apex only (plasticity::MohrCoulomb::rounded); elsewhere it would be
+  // ignored without a word.
+  if (c.opening.apex_rounding > 0)
+  {
+    if (!(c.opening.enabled and c.opening.collapse()))
+      op.fail("apex_rounding", "> 0 rounds the yield surface of the collapse analysis "
+                               "(model = \"collapse\", enabled = true); the filling keeps the "
+                               "sharp surface");
+    if (c.opening.flow_rule != "associated")
+      op.fail("apex_rounding", "> 0 needs flow_rule = \"associated\": the rounded return is "
+                               "associated only");
+  }
   if (failure_check == "in_plane" and c.model.plane_strain())
     op.fail("failure_check", "= \"in_plane\": in plane strain sigma_zz is one of the three "
                              "principal stresses the failure check sees; use \"principal\"");
@@ -302,6 +317,12 @@ Case read_case(const std::filesystem::path& file)
                      + ": must be < (1 - nu)/(2 nu^2) = " + std::to_string(strain_limit)
                      + " in plane strain (nu of " + material_file.string()
                      + ") for a positive definite stiffness");
+  if (c.opening.apex_rounding > 0 and c.material.tension_cutoff < 1.0)
+    throw InputError(op.where("apex_rounding") + ": [opening] apex_rounding = "
+                     + fmt::format("{:g}", c.opening.apex_rounding)
+                     + " needs the tension cut-off at the apex ([strength] tension_cutoff "
+                       "left out of " + material_file.string()
+                     + "): a lower cut-off cuts the rounded tip off");
   return c;
 }
 

@@ -484,20 +484,27 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
 
     NewtonSettings ns = newton;
     ns.rtol = std::max(newton.rtol, kCollapseRtol);
-    // Torn cells detach from a body that stands: the rest goes on from the
-    // equilibrium at F = 1, and the action the torn cells had on it becomes
-    // a support force, released in the next round as the gate's was (a
-    // sudden loss of that support is one large load step; released in
-    // steps, where Newton fails, it is the same loading, as the gate's).
+    // The rest goes on from an equilibrium of the whole body at strength
+    // factor F: the action of the cells that left becomes a support force,
+    // released in the next round as the gate's was (a sudden loss of that
+    // support is one large load step; released in steps, where Newton
+    // fails, it is the same loading).
+    auto rest_goes_on_from = [&](const plasticity::MaterialPoints::Committed& state,
+                                 const std::vector<T>& displacement, double F)
+    {
+      model.points().restore(state);
+      auto u = model.displacement()->x()->mutable_array();
+      std::copy(displacement.begin(), displacement.end(), u.begin());
+      model.set_active_cells(rest);
+      model.set_plastic_parameters(false, F);
+      model.refresh_state();
+      model.set_gate_support(0.0); // (opens a closed gate; its support is replaced next)
+      model.hold_unbalanced_force();
+    };
+    // Torn cells detach from a body that stands: from the equilibrium at F = 1.
     if (tears)
     {
-      model.points().restore(A.state_at_strength);
-      auto u = model.displacement()->x()->mutable_array();
-      std::copy(A.displacement_at_strength.begin(), A.displacement_at_strength.end(), u.begin());
-      model.set_active_cells(rest);
-      model.set_plastic_parameters(false, 1.0);
-      model.refresh_state();
-      model.hold_unbalanced_force();
+      rest_goes_on_from(A.state_at_strength, A.displacement_at_strength, 1.0);
       continue;
     }
 
@@ -547,23 +554,15 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
         continue;
       }
     }
-    // From this round's equilibrium at F_lo, as after a tearing: the fallen
-    // cells' action on the rest is held as a force, and the next round
-    // releases it in steps (its own search then says whether the rest
-    // stands, at any F). Where the restart found no equilibrium even
-    // stronger, that was the wall friction's Newton (its residual history
-    // did not depend on the strength, docs/known_limits.md), not a proof
-    // that the rest falls.
+    // From this round's equilibrium at F_lo, as after a tearing (its own
+    // search then says whether the rest stands, at any F). Where the
+    // restart found no equilibrium even stronger, that was the wall
+    // friction's Newton (its residual history did not depend on the
+    // strength, docs/known_limits.md), not a proof that the rest falls.
     history.back().rest_placed = settings.rest_continues
                                      ? std::string("held force")
                                      : "held force (with the gate closed: " + failure + ")";
-    model.points().restore(at_lo);
-    auto u = model.displacement()->x()->mutable_array();
-    std::copy(u_at_lo.begin(), u_at_lo.end(), u.begin());
-    model.set_plastic_parameters(false, A.below_range ? settings.F_min : A.F_lo);
-    model.refresh_state();
-    model.set_gate_support(0.0); // (opens a closed gate; its support is replaced next)
-    model.hold_unbalanced_force();
+    rest_goes_on_from(at_lo, u_at_lo, A.below_range ? settings.F_min : A.F_lo);
   }
 }
 

@@ -161,12 +161,10 @@ TEST(CaseConfig, CollapseNewtonCapIsReadAndBounded)
   const Case c = read_case(edited_case("cap", "max_steps = 500",
                                        "max_steps = 500\nnewton_max_iterations = 300\n"
                                        "retry_stalled_steps = true\nmarginal_factor = 1.3\n"
-                                       "tearing = false\nrest_after_collapse = \"continue\"\n"
-                                       "apex_rounding = 0.2"));
+                                       "tearing = false\nrest_after_collapse = \"continue\""));
   EXPECT_EQ(c.opening.newton_max_iterations, 300);
   EXPECT_FALSE(c.opening.tearing);
   EXPECT_EQ(c.opening.rest_after_collapse, "continue");
-  EXPECT_EQ(c.opening.apex_rounding, 0.2);
   EXPECT_TRUE(c.opening.retry_stalled_steps);
   EXPECT_EQ(c.opening.marginal_factor, 1.3);
   const Case shipped = read_case(test::source("cases/case1.toml"));
@@ -175,14 +173,41 @@ TEST(CaseConfig, CollapseNewtonCapIsReadAndBounded)
   EXPECT_TRUE(shipped.opening.tearing);
   EXPECT_EQ(shipped.opening.rest_after_collapse, "restart");
   EXPECT_EQ(shipped.opening.apex_rounding, 0.0);
-  EXPECT_THAT(error_of(edited_case("round", "max_steps = 500",
-                                   "max_steps = 500\napex_rounding = 0.7")),
-              HasSubstr("apex_rounding"));
   EXPECT_THAT(error_of(edited_case("rest", "max_steps = 500",
                                    "max_steps = 500\nrest_after_collapse = \"zero\"")),
               HasSubstr("rest_after_collapse"));
   const std::string e = error_of(edited_case("cap_low", "max_steps = 500", "max_steps = 500\nnewton_max_iterations = 2"));
   EXPECT_THAT(e, HasSubstr("newton_max_iterations"));
+}
+
+TEST(CaseConfig, ApexRoundingIsReadWhereItAppliesAndRefusedElsewhere)
+{
+  // It rounds the yield surface of the collapse analysis with associated
+  // flow and the cut-off at the apex; anywhere else it would be ignored.
+  const auto dir = test::scratch_dir(MPI_COMM_SELF, "config_apex_rounding");
+  auto collapse_case = [&](const std::string& name, const std::string& extra)
+  {
+    const auto file = dir / (name + ".toml");
+    std::ofstream(file) << "base = \"" << test::source("cases/case1_collapse.toml").string()
+                        << "\"\n" << extra;
+    return file;
+  };
+  const Case c = read_case(collapse_case("ok", "[opening]\napex_rounding = 0.2\n"));
+  EXPECT_EQ(c.opening.apex_rounding, 0.2);
+  EXPECT_THAT(error_of(collapse_case("high", "[opening]\napex_rounding = 0.7\n")),
+              HasSubstr("apex_rounding = 0.7"));
+  EXPECT_THAT(error_of(collapse_case("material", "[opening]\napex_rounding = 0.2\n"
+                                                 "flow_rule = \"material\"\n")),
+              HasSubstr("associated"));
+  std::ofstream(dir / "weak.toml") << "base = \""
+                                   << test::source("cases/materials/flour_intercept.toml").string()
+                                   << "\"\n[strength]\ntension_cutoff = 0.5\n";
+  EXPECT_THAT(error_of(collapse_case("cutoff", "material = \"" + (dir / "weak.toml").string()
+                                                   + "\"\n[opening]\napex_rounding = 0.2\n")),
+              HasSubstr("tension cut-off at the apex"));
+  EXPECT_THAT(error_of(edited_case("brittle", "max_steps = 500",
+                                   "max_steps = 500\napex_rounding = 0.2")),
+              HasSubstr("collapse analysis"));
 }
 
 TEST(CaseConfig, EveryShippedCaseReads)

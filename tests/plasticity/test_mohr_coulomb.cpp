@@ -1000,15 +1000,9 @@ TEST(MohrCoulombRounded, TangentMatchesFiniteDifferences)
       for (double theta : {0.37, 1.9})
       {
         const Vec4 trial = embed(x, zz, theta);
-        const Result r = update(kSigmaN, strain_increment_for(trial), kEl, mc);
-        seen.push_back(r.region);
-        const Mat4 Tfd = fd_tangent(kSigmaN, strain_increment_for(trial), mc, 1e-7);
-        const double scale = maxabs(elastic_matrix(kEl));
-        for (int i = 0; i < 4; ++i)
-          for (int j = 0; j < 4; ++j)
-            EXPECT_NEAR(r.tangent[i][j], Tfd[i][j], 1e-5 * scale)
-                << name << " zz=" << zz << " (" << i << "," << j << ") "
-                << to_string(r.region);
+        seen.push_back(update(kSigmaN, strain_increment_for(trial), kEl, mc).region);
+        expect_tangent_matches_fd(kSigmaN, strain_increment_for(trial), mc,
+                                  name + " zz=" + std::to_string(zz));
       }
   for (Region g : {Region::mc_plane, Region::mc_left_edge, Region::mc_right_edge})
     EXPECT_NE(std::find(seen.begin(), seen.end(), g), seen.end()) << to_string(g);

@@ -107,9 +107,9 @@ AnalyticQuote quote_analytic(const json& a)
 std::vector<Timing> collect_timings(MPI_Comm comm)
 {
   std::vector<Timing> t;
-  for (const char* p : {"analytic", "mesh", "setup", "rebuild forms", "assemble residual",
-                        "assemble jacobian", "linear solve", "stress", "property update",
-                        "output"})
+  for (const char* p : {"analytic", "mesh", "setup", "rebuild forms", "material point update",
+                        "assemble residual", "assemble jacobian", "linear solve", "stress",
+                        "property update", "output"})
   {
     Timing phase{p, 0, 0.0};
     double wall = 0;
@@ -138,6 +138,9 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
             {"constitutive_model", c.model.material},
             {"degree", c.model.degree},
             {"walls", to_string(c.walls.condition)},
+            {"wall_friction_deg", c.walls.model_friction_angle_deg()},
+            {"adhesion", c.walls.adhesion},
+            {"gravity", c.model.gravity},
             {"filling", {{"layers", c.filling.layers},
                          {"update", c.filling.lagged ? "lagged" : "fixed_point"},
                          {"closure", c.filling.closure},

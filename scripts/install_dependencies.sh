@@ -17,6 +17,9 @@ packages=(
   cmake g++ make pkg-config openmpi-bin libgtest-dev libgmock-dev
   # pictures (wall-pressure profiles)
   python3-matplotlib python3-numpy
+  # the independent F (bench/static_limit.py, a test): a cone program
+  # (CVXOPT's interior point) with sparse KKT solves (SciPy's SuperLU)
+  python3-cvxopt python3-scipy
   # the test that a real ParaView opens and renders a run's opening.xdmf
   # (tests/paraview): pvbatch and its Python modules (python3-paraview is
   # only a Recommends of paraview); Debian's ParaView renders through GLX

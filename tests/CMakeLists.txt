@@ -105,6 +105,14 @@ add_test(NAME stability_subset
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/bench/stability.py --subset
           --hopper $<TARGET_FILE:hopper> --runs ${CMAKE_CURRENT_BINARY_DIR}/stability)
 
+# An independent F: the strength-reduction search against the discrete static
+# limit (a cone program, bench/static_limit.py) on the shallow bin, fixed,
+# frictionless and Coulomb walls: the search's F_lo is not above it, and short
+# of it by at most 3 % where the two are the same problem.
+add_test(NAME static_limit_shallow_bin
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/bench/static_limit.py --check
+          --hopper $<TARGET_FILE:hopper> --runs ${CMAKE_CURRENT_BINARY_DIR}/static_limit)
+
 # The orthotropic closure in one cell at fixed strain (docs/orthotropic_closure.md):
 # one fixed point, the Jacobian's eigenvalues {p, p w} as derived, the plain
 # iteration stable exactly where p |w| < 1.

@@ -372,9 +372,13 @@ def run_hopper(hopper, case, out, extra):
     return s["opening"]["collapse"]["bracket"], time.time() - start
 
 
-def compare(hopper, case, runs, name, extra, walls):
-    """The search's F against the static limit on one case and wall condition."""
+def compare(hopper, case, runs, name, extra, walls, reuse=False):
+    """The search's F against the static limit on one case and wall condition
+    (with reuse: the row kept from an earlier call, if there is one)."""
     out = runs / name
+    kept = out / "static_limit_row.json"
+    if reuse and kept.is_file():
+        return json.loads(kept.read_text())
     bracket, fe_seconds = run_hopper(hopper, case, out, extra)
     problem = StaticLimit(out)
     print(f"{name}: {problem.describe()}", flush=True)
@@ -386,6 +390,7 @@ def compare(hopper, case, runs, name, extra, walls):
            "search_s": round(fe_seconds, 1), "static_s": round(time.time() - start, 1),
            "cone_programs": len(history)}
     print(row, flush=True)
+    kept.write_text(json.dumps(row))
     return row
 
 
@@ -420,35 +425,71 @@ def check(hopper, runs):
     return 1 if failures else 0
 
 
-def bench(hopper, runs):
-    rows = [compare(hopper, ROOT / "cases" / "case1_collapse.toml", runs,
-                    re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_"), extra, walls)
-            for name, extra, walls in BENCH]
-    for r, (name, _, _) in zip(rows, BENCH):
-        r["case"] = name
-    keys = list(rows[0].keys())
+# The critical outlet width of the shallow bin (uniform c = 250 Pa, coarse mesh)
+# both ways: F(B) of the search and of the static limit, B_crit where F = 1.
+OUTLETS = [0.08, 0.12, 0.16, 0.20, 0.25]
+
+
+def critical_width(widths, F):
+    """B where F(B) = 1, linear between the two widths that bracket it."""
+    for (b0, f0), (b1, f1) in zip(zip(widths, F), zip(widths[1:], F[1:])):
+        if (f0 - 1) * (f1 - 1) <= 0 and f0 != f1:
+            return b0 + (1 - f0) * (b1 - b0) / (f1 - f0)
+    return math.nan
+
+
+def markdown_rows(rows, first):
+    return [f"| {r[first]} | {r['dofs']} | [{r['search_F_lo']:.4f}, {r['search_F_hi']:.4f}] | "
+            f"{r['static_F']:.4f} | {r['shortfall_percent']:.1f} % | {r['search_s']} | "
+            f"{r['static_s']} ({r['cone_programs']}) |" for r in rows]
+
+
+def bench(hopper, runs, reuse):
+    slug = lambda name: re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
+    rows = []
+    for name, extra, walls in BENCH:
+        r = compare(hopper, ROOT / "cases" / "case1_collapse.toml", runs, slug(name), extra,
+                    walls, reuse)
+        rows.append(dict(r, case=name))
+    widths = []
+    for walls in ["slip", "coulomb"]:
+        for B in OUTLETS:
+            r = compare(hopper, CHECK_CASE, runs, f"shallow_{walls}_B{B}",
+                        f'[geometry]\noutlet_width = {B}\n[walls]\ncondition = "{walls}"\n',
+                        walls, reuse)
+            widths.append(dict(r, case=f"shallow bin, {walls} walls", outlet_m=B))
     with open(RESULTS / "static_limit.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
+        w = csv.DictWriter(f, fieldnames=list(widths[0].keys()))
         w.writeheader()
-        w.writerows(rows)
-    lines = ["# The search's F against the discrete static limit (`/usr/bin/python3 bench/static_limit.py --bench`)",
+        w.writerows([dict(r, outlet_m="") for r in rows] + widths)
+    head = ["| {} | dofs | search's bracket | static limit F | search short by | search s | "
+            "static s (cone programs) |", "|---|---|---|---|---|---|---|"]
+    lines = ["# The search's F against the discrete static limit "
+             "(`/usr/bin/python3 bench/static_limit.py --bench`)",
              "",
-             "Case 1's first round (flow consolidation, P2, sharp surface, Newton's cap 150), "
-             "one core. The static limit is the largest F at which the same discrete problem "
-             "(P2, the three-point rule, the run's density and cohesion) has a statically "
-             "admissible stress field: the cone program of bench/static_limit.py. With fixed and "
-             "frictionless walls the two are the same problem, so the search's F can only be "
-             "below it; with Coulomb walls the cone program's wall friction is associated, an "
-             "upper bound of the FE's (docs/numerics.md, \"An independent F\").",
+             "The static limit is the largest F at which the same discrete problem (P2, the "
+             "three-point rule, the run's density and cohesion) has a statically admissible "
+             "stress field: the cone program of bench/static_limit.py, solved without load "
+             "steps or Newton. With fixed and frictionless walls the two are the same problem, "
+             "so the search's F can only be below it; with Coulomb walls the cone program's "
+             "wall friction is associated, an upper bound of the FE's (docs/numerics.md, "
+             "\"An independent F\"). Search: the first round, sharp surface, Newton's cap 150, "
+             "one core.",
              "",
-             "| case | dofs | search's bracket | static limit F | search short by | search s | "
-             "static s (cone programs) |",
-             "|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['case']} | {r['dofs']} | [{r['search_F_lo']:.4f}, "
-                     f"{r['search_F_hi']:.4f}] | {r['static_F']:.4f} | "
-                     f"{r['shortfall_percent']:.1f} % | {r['search_s']} | {r['static_s']} "
-                     f"({r['cone_programs']}) |")
+             "## Case 1 (flow consolidation), 40/10 mm",
+             "",
+             head[0].format("case"), head[1]] + markdown_rows(rows, "case")
+    lines += ["", "## The critical outlet width: shallow bin, uniform c = 250 Pa, coarse mesh "
+              "(tests/cases/chart_shallow.toml)", ""]
+    for walls in ["slip", "coulomb"]:
+        part = [r for r in widths if r["case"].endswith(f"{walls} walls")]
+        lines += [f"### {'frictionless' if walls == 'slip' else 'Coulomb'} walls", "",
+                  head[0].format("outlet (m)"), head[1]] + markdown_rows(part, "outlet_m")
+        b_search = critical_width(OUTLETS, [r["search_F_lo"] for r in part])
+        b_static = critical_width(OUTLETS, [r["static_F"] for r in part])
+        lines += ["", f"Critical width (F = 1, linear between outlets): search {b_search:.4f} m, "
+                      f"static limit {b_static:.4f} m "
+                      f"({100 * (b_search / b_static - 1):+.1f} %).", ""]
     (RESULTS / "static_limit.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -462,14 +503,17 @@ def main():
     ap.add_argument("--check", action="store_true",
                     help="the shallow-bin checks (a test): exit 1 if one fails")
     ap.add_argument("--bench", action="store_true",
-                    help="case 1 on M1, three walls: bench/results/static_limit.{md,csv}")
+                    help="case 1 on M1 (three walls) and the shallow bin's critical outlet "
+                         "width: bench/results/static_limit.{md,csv}")
     ap.add_argument("--hopper", type=Path, default=ROOT / "build" / "hopper")
     ap.add_argument("--runs", type=Path, default=ROOT / "bench" / "runs" / "static_limit")
+    ap.add_argument("--reuse", action="store_true",
+                    help="--bench: keep the rows of runs already in --runs")
     a = ap.parse_args()
     if a.check:
         sys.exit(check(a.hopper, a.runs))
     if a.bench:
-        bench(a.hopper, a.runs)
+        bench(a.hopper, a.runs, a.reuse)
         return
     if a.run is None:
         ap.error("give a results directory, --check or --bench")

@@ -53,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 try:
     import cvxopt
@@ -135,7 +136,6 @@ class Hopper:
 
     def boundary_part(self, a, b):
         pa, pb = self.nodes[a], self.nodes[b]
-        m = 0.5 * (pa + pb)
         if abs(pa[0]) < self.tol and abs(pb[0]) < self.tol:
             return "symmetry"
         if abs(pa[1]) < self.tol and abs(pb[1]) < self.tol:
@@ -148,8 +148,8 @@ class Hopper:
 
 
 def assemble(h, gravity, walls):
-    """The equilibrium matrix [B^T | -W^T] (rows: free dofs), the weight f, and
-    the number of stress and traction unknowns."""
+    """The equilibrium matrix [B^T | -(wall tractions)] and the weight f on the
+    free dofs, the numbers of material points and wall points, and f on all."""
     n_cells = len(h.cell_nodes)
     n_pts = 3 * n_cells
     rows, cols, vals = [], [], []
@@ -157,10 +157,10 @@ def assemble(h, gravity, walls):
     for c, (v, ids) in enumerate(zip(h.vertices, h.cell_nodes)):
         J = np.column_stack([v[1] - v[0], v[2] - v[0]])
         detJ = abs(np.linalg.det(J))
-        Jinv_T = np.linalg.inv(J).T
+        J_inv = np.linalg.inv(J)
         for q, (pt, w) in enumerate(zip(QUAD_POINTS, QUAD_WEIGHTS)):
             N, dN = p2_basis(*pt)
-            grad = dN @ Jinv_T.T  # rows: d/dx, d/dy of each shape function
+            grad = dN @ J_inv  # row a: (d/dx, d/dy) of shape function a
             p = 3 * c + q          # stress unknowns 3p .. 3p+2: sxx, syy, sxy
             wq = w * detJ
             for a, node in enumerate(ids):
@@ -211,7 +211,7 @@ def assemble(h, gravity, walls):
     return A[free], f[free], n_pts, len(traction), f
 
 
-def sparse_kkt(G, A, n_linear, n_cones):
+def sparse_kkt(G, A, n_linear):
     """CVXOPT's KKT systems by a sparse LU (scipy's SuperLU): its own solvers
     for cone programs are dense. With the scaling W (linear block diag(d),
     cone k: beta_k (2 v_k v_k' - J), symmetric), the system is solved in
@@ -219,7 +219,6 @@ def sparse_kkt(G, A, n_linear, n_cones):
         [0        A'  G'W^-1] [ux]   [bx      ]
         [A        0   0     ] [uy] = [by      ]
         [W^-1 G   0   -I    ] [w ]   [W^-1 bz ],  w = W uz, returned in z."""
-    import scipy.sparse.linalg as spla
     J = np.diag([1.0, -1.0, -1.0])
     nx, ny, nz = G.shape[1], A.shape[0], G.shape[0]
 
@@ -327,7 +326,7 @@ class StaticLimit:
             {"l": nl, "q": [3] * n_pts, "s": []},
             cvxopt.spmatrix(Aeq.data, Aeq.row, Aeq.col, Aeq.shape),
             cvxopt.matrix(0.0, (Aeq.shape[0], 1)),
-            kktsolver=sparse_kkt(Gs, Aeq.tocsr(), nl, n_pts))
+            kktsolver=sparse_kkt(Gs, Aeq.tocsr(), nl))
         if sol["status"] != "optimal":
             raise RuntimeError(f"the cone program at F = {F} ended '{sol['status']}' "
                                "(CVXOPT), not optimal")
@@ -519,6 +518,10 @@ def main():
         ap.error("give a results directory, --check or --bench")
     problem = StaticLimit(a.run, a.walls)
     print(f"{a.run}: {problem.describe()}", flush=True)
+    if a.walls and a.walls != problem.summary["walls"]:
+        print(f"note: the run was filled with {problem.summary['walls']} walls; its cells' "
+              "density and cohesion follow from that filling, so this F is not comparable "
+              "with the run's own search", flush=True)
     start = time.time()
     F, history = problem.factor_of_safety(log=lambda m: print(m, flush=True))
     seconds = time.time() - start

@@ -357,10 +357,11 @@ class StaticLimit:
 
 def run_hopper(hopper, case, out, extra):
     """One `hopper run` of a case with max_rounds = 1 and no pictures; the
-    search's bracket and the run's seconds."""
+    search's bracket and the run's seconds. extra: TOML after the [opening]
+    header (bare keys there are [opening] keys, then any tables)."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    toml = out.with_suffix(".toml")
-    toml.write_text(f'base = "{case.resolve()}"\n{extra}[opening]\nmax_rounds = 1\n'
+    toml = out.parent / (out.name + ".toml")
+    toml.write_text(f'base = "{case.resolve()}"\n[opening]\nmax_rounds = 1\n{extra}'
                     "[output]\nplots = false\n")
     start = time.time()
     p = subprocess.run([str(hopper), "run", str(toml), "--out", str(out)],
@@ -377,15 +378,29 @@ def compare(hopper, case, runs, name, extra, walls, reuse=False):
     out = runs / name
     kept = out / "static_limit_row.json"
     if reuse and kept.is_file():
-        return json.loads(kept.read_text())
+        row = json.loads(kept.read_text())
+        if walls != "coulomb" or "static_F_lower" in row:
+            return row
     bracket, fe_seconds = run_hopper(hopper, case, out, extra)
     problem = StaticLimit(out)
     print(f"{name}: {problem.describe()}", flush=True)
+    log = lambda m: print(m, flush=True)
     start = time.time()
-    F, history = problem.factor_of_safety(log=lambda m: print(m, flush=True))
+    F, history = problem.factor_of_safety(log=log)
+    # A non-dilating wall (the FE's) lies between the associated wall of the
+    # same friction (above) and the associated wall of tan(phi*) = sin(phi_w)
+    # (below): Radenkovic's two theorems, for the wall as an interface.
+    F_lower = F
+    if walls == "coulomb":
+        mu = problem.mu
+        problem.mu = math.sin(math.atan(mu))
+        F_lower, lower_history = problem.factor_of_safety(log=log)
+        problem.mu = mu
+        history += lower_history
     row = {"case": name, "walls": walls, "dofs": 2 * len(problem.h.nodes),
            "search_F_lo": bracket[0], "search_F_hi": bracket[1], "static_F": round(F, 4),
-           "shortfall_percent": round(100 * (1 - bracket[0] / F), 2),
+           "static_F_lower": round(F_lower, 4),
+           "shortfall_percent": round(100 * (1 - bracket[0] / F_lower), 2),
            "search_s": round(fe_seconds, 1), "static_s": round(time.time() - start, 1),
            "cone_programs": len(history)}
     print(row, flush=True)
@@ -405,7 +420,13 @@ MAX_SHORTFALL = 0.03
 M1 = "[mesh]\nsize_bulk = 0.04\nsize_outlet = 0.01\nsize_transition = 0.01\n"
 BENCH = [("M1 40/10 mm, fixed walls", M1 + '[walls]\ncondition = "fixed"\n', "fixed"),
          ("M1 40/10 mm, frictionless walls", M1 + '[walls]\ncondition = "slip"\n', "slip"),
-         ("M1 40/10 mm, Coulomb walls (the case's)", M1, "coulomb")]
+         ("M1 40/10 mm, Coulomb walls (the case's)", M1, "coulomb"),
+         ("M1 40/10 mm, fixed walls, filling consolidation",
+          'consolidation = "filling"\n' + M1 + '[walls]\ncondition = "fixed"\n', "fixed"),
+         ("M1 40/10 mm, frictionless walls, filling consolidation",
+          'consolidation = "filling"\n' + M1 + '[walls]\ncondition = "slip"\n', "slip"),
+         ("M1 40/10 mm, Coulomb walls, filling consolidation",
+          'consolidation = "filling"\n' + M1, "coulomb")]
 
 
 def check(hopper, runs):
@@ -438,8 +459,10 @@ def critical_width(widths, F):
 
 
 def markdown_rows(rows, first):
+    limit = lambda r: (f"{r['static_F']:.4f}" if r["walls"] != "coulomb" else
+                       f"[{r['static_F_lower']:.4f}, {r['static_F']:.4f}]")
     return [f"| {r[first]} | {r['dofs']} | [{r['search_F_lo']:.4f}, {r['search_F_hi']:.4f}] | "
-            f"{r['static_F']:.4f} | {r['shortfall_percent']:.1f} % | {r['search_s']} | "
+            f"{limit(r)} | {r['shortfall_percent']:.1f} % | {r['search_s']} | "
             f"{r['static_s']} ({r['cone_programs']}) |" for r in rows]
 
 
@@ -457,12 +480,14 @@ def bench(hopper, runs, reuse):
                         f'[geometry]\noutlet_width = {B}\n[walls]\ncondition = "{walls}"\n',
                         walls, reuse)
             widths.append(dict(r, case=f"shallow bin, {walls} walls", outlet_m=B))
+    table = [dict(r, outlet_m="") for r in rows] + widths
+    fields = list(dict.fromkeys(k for r in table for k in r))
     with open(RESULTS / "static_limit.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(widths[0].keys()))
+        w = csv.DictWriter(f, fieldnames=fields, restval="")
         w.writeheader()
-        w.writerows([dict(r, outlet_m="") for r in rows] + widths)
-    head = ["| {} | dofs | search's bracket | static limit F | search short by | search s | "
-            "static s (cone programs) |", "|---|---|---|---|---|---|---|"]
+        w.writerows(table)
+    head = ["| {} | dofs | search's bracket | static limit F | search short of it by | "
+            "search s | static s (cone programs) |", "|---|---|---|---|---|---|---|"]
     lines = ["# The search's F against the discrete static limit "
              "(`/usr/bin/python3 bench/static_limit.py --bench`)",
              "",
@@ -470,12 +495,14 @@ def bench(hopper, runs, reuse):
              "three-point rule, the run's density and cohesion) has a statically admissible "
              "stress field: the cone program of bench/static_limit.py, solved without load "
              "steps or Newton. With fixed and frictionless walls the two are the same problem, "
-             "so the search's F can only be below it; with Coulomb walls the cone program's "
-             "wall friction is associated, an upper bound of the FE's (docs/numerics.md, "
-             "\"An independent F\"). Search: the first round, sharp surface, Newton's cap 150, "
-             "one core.",
+             "so the search's F can only be below it. With Coulomb walls the FE's wall slips "
+             "without dilating; the limit of that problem lies between the cone program with "
+             "an associated wall of the same friction (above) and one with tan(phi*) = "
+             "sin(phi_w) (below; Radenkovic's theorems), the bracket given, and the shortfall "
+             "is measured from its lower end (docs/numerics.md, \"An independent F\"). "
+             "Search: the first round, sharp surface, Newton's cap 150, one core.",
              "",
-             "## Case 1 (flow consolidation), 40/10 mm",
+             "## Case 1, 40/10 mm (flow consolidation unless said)",
              "",
              head[0].format("case"), head[1]] + markdown_rows(rows, "case")
     lines += ["", "## The critical outlet width: shallow bin, uniform c = 250 Pa, coarse mesh "

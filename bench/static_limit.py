@@ -37,7 +37,7 @@ and summary.json, with the wall friction, adhesion and gravity; the cells'
 density and cohesion at the end of the run, so use a run of one round,
 [opening] max_rounds = 1). --check: the shallow bin's three walls, a test
 (exit 1 if the search's F is above the limit, or short of it by more than 3 %
-with fixed or frictionless walls). --bench: case 1 on M1 with three walls,
+with fixed or frictionless walls). --bench: case 1 on M1 (three walls, both consolidations), the shallow bin's critical outlet width,
 bench/results/static_limit.{md,csv} (about 15 min).
 """
 import argparse
@@ -529,7 +529,7 @@ def main():
     ap.add_argument("--check", action="store_true",
                     help="the shallow-bin checks (a test): exit 1 if one fails")
     ap.add_argument("--bench", action="store_true",
-                    help="case 1 on M1 (three walls) and the shallow bin's critical outlet "
+                    help="case 1 on M1 (three walls, both consolidations) and the shallow bin's critical outlet "
                          "width: bench/results/static_limit.{md,csv}")
     ap.add_argument("--hopper", type=Path, default=ROOT / "build" / "hopper")
     ap.add_argument("--runs", type=Path, default=ROOT / "bench" / "runs" / "static_limit")

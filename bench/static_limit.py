@@ -37,7 +37,8 @@ and summary.json, with the wall friction, adhesion and gravity; the cells'
 density and cohesion at the end of the run, so use a run of one round,
 [opening] max_rounds = 1). --check: the shallow bin's three walls, a test
 (exit 1 if the search's F is above the limit, or short of it by more than 3 %
-with fixed or frictionless walls). --bench: case 1 on M1 (three walls, both consolidations), the shallow bin's critical outlet width,
+with fixed or frictionless walls). --bench: case 1 on M1 (three walls, both
+consolidations) and the shallow bin's critical outlet width,
 bench/results/static_limit.{md,csv} (about 15 min).
 """
 import argparse

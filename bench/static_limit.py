@@ -25,8 +25,13 @@ Walls: "fixed" (u = 0) drops the wall rows, exactly as the FE's Dirichlet
 condition; "slip" (u.n = 0) gives a free normal traction at the wall's
 Gauss points; "coulomb" a traction with t_n <= 0 and |t_t| <= a_w - mu t_n. The
 FE imposes both by Nitsche's method, and its Coulomb friction is not
-associated (no dilation at the wall), so for "coulomb" lambda here is an
-upper bound of the FE's (Radenkovic's theorem), not the same number.
+associated (no dilation at the wall). For "coulomb" the FE's limit is then
+bracketed (Radenkovic's two theorems, the wall as an interface): above by
+the cone program with mu = tan(phi_w), below by the one with sin(phi_w).
+The boundary parts are recognised by position, as the driver's wedge has
+them: the axis at x = 0, the outlet at y = 0, the top at the largest y, the
+straight wall at the largest x, every other boundary edge on the converging
+wall.
 
     /usr/bin/python3 bench/static_limit.py RUN_DIR [--walls fixed|slip|coulomb] [--json OUT]
     /usr/bin/python3 bench/static_limit.py --check [--hopper H] [--runs DIR]
@@ -36,9 +41,10 @@ RUN_DIR: a `hopper run` results directory of a collapse case (final_state.csv
 and summary.json, with the wall friction, adhesion and gravity; the cells'
 density and cohesion at the end of the run, so use a run of one round,
 [opening] max_rounds = 1). --check: the shallow bin's three walls, a test
-(exit 1 if the search's F is above the limit, or short of it by more than 3 %
-with fixed or frictionless walls). --bench: case 1 on M1 (three walls, both
-consolidations) and the shallow bin's critical outlet width,
+(exit 1 if the search's F is above the limit, or short of it by more than
+3 %; with Coulomb walls, of the lower end of its bracket). --bench: case 1 on
+M1 (three walls, both consolidations) and the shallow bin's critical outlet
+width,
 bench/results/static_limit.{md,csv} (about 15 min).
 """
 import argparse
@@ -263,12 +269,20 @@ class StaticLimit:
             sys.exit(f"static_limit.py: {run_dir}: {collapse['rounds']['analysed']} rounds were "
                      "analysed; its cells are the last round's, its F the first's: run the "
                      "case with [opening] max_rounds = 1")
+        missing = [k for k in ("wall_friction_deg", "wall_adhesion", "gravity") if k not in summary]
+        if missing:
+            sys.exit(f"static_limit.py: {run_dir / 'summary.json'}: no {', '.join(missing)} "
+                     "(written by an older hopper): run the case again")
         self.summary = summary
         self.walls = walls or summary["walls"]
         self.phi = math.radians(summary["end_of_filling"]["plasticity"]["friction_angle_deg"])
-        self.mu = math.tan(math.radians(summary.get("wall_friction_deg", 10.0)))
-        self.adhesion = summary.get("adhesion", 0.0)
-        gravity = summary.get("gravity", 9.81)
+        self.mu = math.tan(math.radians(summary["wall_friction_deg"]))
+        self.adhesion = summary["wall_adhesion"]
+        if self.walls == "coulomb" and self.mu == 0 and self.adhesion == 0:
+            # |t_t| <= 0 leaves the cone program no interior point.
+            sys.exit(f"static_limit.py: {run_dir}: Coulomb walls without friction or adhesion "
+                     "are not handled (an interior-point method needs |t_t| < bound)")
+        gravity = summary["gravity"]
         self.h = Hopper(run_dir)
         self.A, self.f, self.n_pts, self.n_wall, f_all = assemble(self.h, gravity, self.walls)
         self.weight = -f_all[1::2].sum()
@@ -281,9 +295,9 @@ class StaticLimit:
                 f"{self.n_pts} material points, {self.n_wall} wall points, walls {self.walls}; "
                 f"weight {self.weight:.1f} N/m")
 
-    def gravity_factor(self, F):
+    def gravity_factor(self, F, mu):
         """lambda: the largest multiple of the weight the powder with strength
-        c/F, tan(phi)/F carries (and the seconds it took)."""
+        c/F, tan(phi)/F carries, with wall friction mu (and the seconds it took)."""
         phi_f = math.atan(math.tan(self.phi) / F)
         sphi, cphi = math.sin(phi_f), math.cos(phi_f)
         c_pt = np.repeat(self.h.cohesion / F, 3)
@@ -297,7 +311,6 @@ class StaticLimit:
         Grows, Gcols, Gvals, hvec = [], [], [], []
         nl = 0
         if self.walls == "coulomb":
-            mu = self.mu
             for k in range(self.n_wall):
                 tn, tt = n_sig + 2 * k, n_sig + 2 * k + 1
                 for coeffs, bound in (([(tn, 1.0)], 0.0), ([(tn, mu), (tt, 1.0)], self.adhesion),
@@ -333,13 +346,13 @@ class StaticLimit:
                                "(CVXOPT), not optimal")
         return float(sol["x"][nx - 1]), time.time() - start
 
-    def factor_of_safety(self, tol=1e-4, log=print):
+    def factor_of_safety(self, mu, tol=1e-4, log=print):
         """F with lambda(F) = 1, by the secant on log lambda against log F
         (lambda falls with F), from F = 1; and every lambda(F) solved."""
         history = []
 
         def lam(F):
-            value, seconds = self.gravity_factor(F)
+            value, seconds = self.gravity_factor(F, mu)
             history.append({"F": F, "lambda": value, "seconds": round(seconds, 2)})
             log(f"  F = {F:.5f}: lambda = {value:.5f} ({seconds:.1f} s)")
             return value
@@ -353,7 +366,22 @@ class StaticLimit:
             slope = (math.log(l1) - math.log(l0)) / (math.log(F1) - math.log(F0))
             F2 = math.exp(math.log(F1) - math.log(l1) / slope)
             F0, l0, F1, l1 = F1, l1, F2, lam(F2)
+        if not abs(l1 - 1) < tol:
+            raise RuntimeError(f"the secant for lambda(F) = 1 did not converge: "
+                               f"{[(round(h['F'], 5), round(h['lambda'], 5)) for h in history]}")
         return F1, history
+
+    def limit(self, log=print):
+        """The static limit F and its lower end: the same F, except with
+        Coulomb walls, whose non-dilating limit lies between the cone
+        program with tan(phi_w) (F) and with sin(phi_w) at the wall
+        (F_lower; Radenkovic's two theorems, the wall as an interface).
+        And every lambda(F) solved."""
+        F, history = self.factor_of_safety(self.mu, log=log)
+        if self.walls != "coulomb":
+            return F, F, history
+        F_lower, lower = self.factor_of_safety(math.sin(math.atan(self.mu)), log=log)
+        return F, F_lower, history + lower
 
 
 def run_hopper(hopper, case, out, extra):
@@ -385,19 +413,8 @@ def compare(hopper, case, runs, name, extra, walls, reuse=False):
     bracket, fe_seconds = run_hopper(hopper, case, out, extra)
     problem = StaticLimit(out)
     print(f"{name}: {problem.describe()}", flush=True)
-    log = lambda m: print(m, flush=True)
     start = time.time()
-    F, history = problem.factor_of_safety(log=log)
-    # A non-dilating wall (the FE's) lies between the associated wall of the
-    # same friction (above) and the associated wall of tan(phi*) = sin(phi_w)
-    # (below): Radenkovic's two theorems, for the wall as an interface.
-    F_lower = F
-    if walls == "coulomb":
-        mu = problem.mu
-        problem.mu = math.sin(math.atan(mu))
-        F_lower, lower_history = problem.factor_of_safety(log=log)
-        problem.mu = mu
-        history += lower_history
+    F, F_lower, history = problem.limit(log=lambda m: print(m, flush=True))
     row = {"case": name, "walls": walls, "dofs": 2 * len(problem.h.nodes),
            "search_F_lo": bracket[0], "search_F_hi": bracket[1], "static_F": round(F, 4),
            "static_F_lower": round(F_lower, 4),
@@ -413,8 +430,10 @@ def compare(hopper, case, runs, name, extra, walls, reuse=False):
 # coarse mesh (a cone program takes about a second), the three walls.
 CHECK_CASE = ROOT / "tests" / "cases" / "chart_shallow.toml"
 # ... and what they allow: the search's F_lo is a lower bound of the discrete
-# limit (up to the cone program's tolerance), and short of it by at most this
-# where the two are the same problem (fixed and frictionless walls).
+# limit (up to the cone program's tolerance), and short of it (of the lower
+# end of the bracket with Coulomb walls) by at most this. In this bin the
+# walls do not slip in the mechanism; where they do, the search can be 9 %
+# short (docs/known_limits.md), which this check is not about.
 LOWER_BOUND_SLACK = 1e-3
 MAX_SHORTFALL = 0.03
 
@@ -438,9 +457,9 @@ def check(hopper, runs):
         if r["search_F_lo"] > r["static_F"] * (1 + LOWER_BOUND_SLACK):
             failures.append(f"{walls}: the search's equilibrium at F = {r['search_F_lo']} is above "
                             f"the static limit {r['static_F']}: the two are not the same problem")
-        if walls != "coulomb" and r["shortfall_percent"] > 100 * MAX_SHORTFALL:
+        if r["shortfall_percent"] > 100 * MAX_SHORTFALL:
             failures.append(f"{walls}: the search stops {r['shortfall_percent']} % short of the "
-                            f"static limit {r['static_F']} (allowed {100 * MAX_SHORTFALL} %)")
+                            f"static limit {r['static_F_lower']} (allowed {100 * MAX_SHORTFALL} %)")
     for f in failures:
         print("FAIL", f)
     return 1 if failures else 0
@@ -551,13 +570,15 @@ def main():
               "density and cohesion follow from that filling, so this F is not comparable "
               "with the run's own search", flush=True)
     start = time.time()
-    F, history = problem.factor_of_safety(log=lambda m: print(m, flush=True))
+    F, F_lower, history = problem.limit(log=lambda m: print(m, flush=True))
     seconds = time.time() - start
     bracket = problem.summary.get("opening", {}).get("collapse", {}).get("bracket")
-    print(f"static limit: F = {F:.4f} ({len(history)} cone programs, {seconds:.1f} s); "
+    limit = f"F = {F:.4f}" if F_lower == F else f"F in [{F_lower:.4f}, {F:.4f}]"
+    print(f"static limit: {limit} ({len(history)} cone programs, {seconds:.1f} s); "
           f"the search's bracket {bracket}")
     if a.json:
         a.json.write_text(json.dumps({"run": str(a.run), "walls": problem.walls, "F": F,
+                                      "F_lower": F_lower,
                                       "weight": problem.weight, "seconds": seconds,
                                       "cone_programs": history, "search_bracket": bracket},
                                      indent=1))

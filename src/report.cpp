@@ -139,7 +139,7 @@ json summary_json(const Case& c, const RunResult& r, const RunFailure* failure)
             {"degree", c.model.degree},
             {"walls", to_string(c.walls.condition)},
             {"wall_friction_deg", c.walls.model_friction_angle_deg()},
-            {"adhesion", c.walls.adhesion},
+            {"wall_adhesion", c.walls.adhesion},
             {"gravity", c.model.gravity},
             {"filling", {{"layers", c.filling.layers},
                          {"update", c.filling.lagged ? "lagged" : "fixed_point"},

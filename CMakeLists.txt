@@ -106,6 +106,7 @@ add_library(hopper_core STATIC
   src/plasticity/material_points.cpp
   src/plasticity/plastic_problem.cpp
   src/plasticity/limit_analysis.cpp
+  src/plasticity/static_limit.cpp
   src/collapse.cpp
   src/arch_reference.cpp
   src/mechanism.cpp

@@ -166,6 +166,38 @@ TEST(PlasticBenchmark, SlopeStrengthReductionAssociatedP2)
   EXPECT_EQ(r.unclassified, 0);
 }
 
+// The discrete static limit (static_limit.h: a cone program on the same P2
+// space and points, no load steps) against the associated search on the
+// same mesh. Every converged state of the search is a plastically
+// admissible equilibrium, so the static limit is at least the search's lo
+// (the lower-bound theorem for the finite system); the search's hi is where
+// Newton found none, so the two must meet there, up to the secant's
+// tolerance. Measured: 1.4207 in [1.4187, 1.4250], 7 cone programs.
+TEST(PlasticBenchmark, SlopeStaticLimitLiesInTheSearchBracket)
+{
+  const CollapseResult search = slope_factor_of_safety(2, 2, false, true);
+  const StrengthReductionResult limit = slope_static_limit(2, 2);
+  std::cout << "P2 level 2, psi = phi: search [" << search.lo << ", " << search.hi
+            << "] in " << search.seconds << " s; static limit " << limit.F << " ("
+            << limit.programs << " cone programs, " << limit.iterations
+            << " interior-point iterations, " << limit.seconds << " s)\n";
+  ASSERT_TRUE(limit.converged);
+  EXPECT_GE(limit.F, search.lo * (1 - 1e-4));
+  EXPECT_LE(limit.F, search.hi * (1 + 1e-3));
+  EXPECT_NEAR(limit.F / 1.4, 1.0, 0.03);
+  EXPECT_LE(limit.programs, 10);
+}
+
+// The static limit converges with the mesh from above, towards the
+// published 1.38-1.40 (P2: 1.4616, 1.4207, 1.4066 on levels 1-3).
+TEST(PlasticBenchmark, SlopeStaticLimitDecreasesWithTheMesh)
+{
+  const double F1 = slope_static_limit(2, 1).F, F2 = slope_static_limit(2, 2).F;
+  EXPECT_GT(F1, F2 * 1.01);
+  EXPECT_GT(F2, 1.38);
+  EXPECT_LT(F1 / F2, 1.05);
+}
+
 // The rounded apex (MohrCoulomb::apex_rounding) on the same associated
 // slope: the slope fails in shear under compression, far from the apex, so
 // rounding it (eps 0.2) must leave F where the sharp surface has it (and

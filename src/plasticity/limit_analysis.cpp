@@ -423,4 +423,23 @@ CollapseResult slope_factor_of_safety(int degree, int level, bool verbose, bool 
       P, solver, [&](double F) { P.set_material(reduced(F)); }, 1.0, 0.2, s, crit);
 }
 
+StrengthReductionResult slope_static_limit(int degree, int level, bool verbose)
+{
+  MPI_Comm comm = MPI_COMM_WORLD;
+  const double H = 1, gamma = 1, c = 0.05 * gamma * H, phi = 20.0 * M_PI / 180.0;
+  auto mesh = slope_mesh(comm, H, 1.5 * H, 2.0, 14 * level, 4 * level);
+  PlasticProblem P(mesh, degree, Elastic{500 * gamma * H, 0.3}, MohrCoulomb{c, phi, phi, {}, 0});
+  const double eps = 1e-9;
+  P.set_bcs({fix(P, -1, [&](double, double y) { return std::abs(y) < eps; }),
+             fix(P, 0, [&](double x, double) { return std::abs(x) < eps; })});
+  const auto cells = mesh->topology().index_map(2);
+  const std::size_t n = cells->size_local() + cells->num_ghosts();
+  LinearSolver solver(comm, "limit_", static_limit_solver_options());
+  StaticLimit limit(plasticity_body(P, gamma), std::vector<double>(n, c),
+                    std::vector<double>(n, phi), gamma * H, solver);
+  ConeProgramSettings settings;
+  settings.verbose = verbose;
+  return limit.factor_of_safety(1e-4, settings);
+}
+
 } // namespace hopper::plasticity

@@ -49,6 +49,7 @@
 #pragma once
 
 #include "plasticity/plastic_problem.h"
+#include "plasticity/static_limit.h"
 
 #include <cmath>
 #include <functional>
@@ -153,5 +154,10 @@ CollapseResult vertical_cut(int degree, int level, bool verbose = false);
 /// apex_rounding (MohrCoulomb::apex_rounding) rounds the apex.
 CollapseResult slope_factor_of_safety(int degree, int level, bool verbose = false,
                                       bool associated = false, double apex_rounding = 0);
+
+/// The same slope's factor of safety (psi = phi) by the discrete static
+/// limit on the same mesh and points (static_limit.h): no load steps, no
+/// Newton. It is the limit the associated search approaches.
+StrengthReductionResult slope_static_limit(int degree, int level, bool verbose = false);
 
 } // namespace hopper::plasticity

@@ -178,21 +178,38 @@ void MaterialPoints::write(const std::vector<double>& values, int ncomp,
                            dolfinx::fem::Function<double>& f,
                            std::span<const std::int32_t> cells)
 {
+  write_point_values(values, ncomp, _npts, _vinv, f, cells);
+}
+
+std::vector<double> point_value_inverse(std::span<const double> X, int npts)
+{
+  if (npts == 1)
+    return {1.0};
+  if (npts == 3)
+    return inverse_vandermonde(X);
+  throw std::runtime_error("point_value_inverse: " + std::to_string(npts)
+                           + " points per cell (1 or 3)");
+}
+
+void write_point_values(std::span<const double> values, int ncomp, int npts,
+                        std::span<const double> vinv, dolfinx::fem::Function<double>& f,
+                        std::span<const std::int32_t> cells)
+{
   auto x = f.x()->mutable_array();
   auto dofmap = f.function_space()->dofmap();
   const int bs = dofmap->bs();
   if (bs != ncomp)
-    throw std::runtime_error("MaterialPoints: coefficient block size mismatch");
+    throw std::runtime_error("write_point_values: coefficient block size mismatch");
   for (std::int32_t c : cells)
   {
     auto dofs = dofmap->cell_dofs(c);
-    const double* v = values.data() + static_cast<std::size_t>(c) * _npts * ncomp;
+    const double* v = values.data() + static_cast<std::size_t>(c) * npts * ncomp;
     for (std::size_t j = 0; j < dofs.size(); ++j)
       for (int i = 0; i < ncomp; ++i)
       {
         double s = 0;
-        for (int q = 0; q < _npts; ++q)
-          s += _vinv[j * _npts + q] * v[q * ncomp + i];
+        for (int q = 0; q < npts; ++q)
+          s += vinv[j * npts + q] * v[q * ncomp + i];
         x[dofs[j] * bs + i] = s;
       }
   }

@@ -36,6 +36,18 @@ namespace hopper::plasticity
 /// direction; convergence then linear at rate ~beta).
 constexpr double kTangentBlend = 1e-3;
 
+/// nodal = V^-1 (point values) for a state field with `npts` points per
+/// cell at the reference points X (npts x 2): 1 (DG0) or 3 (DG1).
+std::vector<double> point_value_inverse(std::span<const double> X, int npts);
+
+/// Write point values (ncomp per point, `npts` points per cell, cell-major
+/// over all local cells) of `cells` into a DG0 / DG1 coefficient, so that
+/// the coefficient takes exactly those values at the points (`vinv` from
+/// point_value_inverse).
+void write_point_values(std::span<const double> values, int ncomp, int npts,
+                        std::span<const double> vinv, dolfinx::fem::Function<double>& f,
+                        std::span<const std::int32_t> cells);
+
 class MaterialPoints
 {
 public:

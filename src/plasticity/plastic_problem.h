@@ -126,12 +126,14 @@ public:
   PlasticProblem& operator=(const PlasticProblem&) = delete;
 
   std::shared_ptr<const dolfinx::fem::FunctionSpace> V() const { return _V; }
+  std::shared_ptr<dolfinx::mesh::Mesh> mesh() const { return _mesh; }
   std::shared_ptr<dolfinx::fem::Function<T>> u() const { return _u; }
   int degree() const { return _degree; }
 
   /// The Dirichlet conditions (on V or its sub-spaces); their values may
   /// change between steps (e.g. a Constant that prescribes a displacement).
   void set_bcs(BCs bcs);
+  const BCs& bcs() const { return _bcs; }
   /// Unit weight (N/m^3) times the gravity load factor, along -y.
   void set_unit_weight(double gamma);
   /// Uniform pressure on the facets tagged kLoadFacetTag (compression +).

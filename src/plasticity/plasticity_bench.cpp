@@ -1,6 +1,6 @@
 // Convergence study of the limit-load benchmarks (limit_analysis.h): prints
 // one table row per benchmark, degree and mesh level.
-//   plasticity_bench [footing|cut|slope|slope_assoc|all] [max_level] [-v|-q] [degree]
+//   plasticity_bench [footing|cut|slope|slope_assoc|slope_static|all] [max_level] [-v|-q] [degree]
 #include "plasticity/limit_analysis.h"
 
 #include <dolfinx/common/log.h>
@@ -79,6 +79,29 @@ int main(int argc, char* argv[])
   if (which == "slope_assoc")
     collapse_table("Griffiths & Lane slope, associated (psi = phi), F", 1.4,
                    [&](int k, int n) { return slope_factor_of_safety(k, n, verbose, true); });
+  if (which == "slope_static" or which == "all")
+  {
+    std::printf("Griffiths & Lane slope, psi = phi, by the discrete static limit (cone program), "
+                "published ~1.4\n| P | level | F | programs | interior-point it | time s |\n"
+                "|---|---|---|---|---|---|\n");
+    for (int k : {1, 2})
+      if (only == 0 or only == k)
+        for (int n = 1; n <= max_level; ++n)
+        {
+          try
+          {
+            const StrengthReductionResult r = slope_static_limit(k, n, verbose);
+            std::printf("| P%d | %d | %.4f%s | %d | %d | %.1f |\n", k, n, r.F,
+                        r.converged ? "" : " (not converged)", r.programs, r.iterations,
+                        r.seconds);
+          }
+          catch (const std::exception& e)
+          {
+            std::printf("| P%d | %d | failed: %s |\n", k, n, e.what());
+          }
+          std::fflush(stdout);
+        }
+  }
   PetscFinalize();
   return 0;
 }

@@ -1,0 +1,150 @@
+// The discrete static limit of a finite-element body: the largest multiple
+// lambda of its load that a stress field in equilibrium with it, inside the
+// Mohr-Coulomb cone at every material point, can carry,
+//
+//     max lambda  such that  int sigma . e(v) dx = lambda f(v)   for all v,
+//                            sigma_p in K(c_p, phi_p)           at every point p,
+//
+// with the FE's own displacement space, points and weights (the integral is
+// the forms' quadrature). In plane strain with associated flow the cone is
+//     sqrt((sxx - syy)^2 + 4 sxy^2) <= 2 c cos(phi) - (sxx + syy) sin(phi),
+// whatever sigma_zz: the limit the elastoplastic search (limit_analysis.h)
+// approaches from below by load steps, here without load steps, Newton or a
+// path. It is the lower-bound theorem for the finite system, and its dual
+// is the collapse mechanism (a velocity field v with f(v) = 1).
+//
+// Solved as a second-order cone program by a primal-dual interior-point
+// method (Mehrotra's predictor-corrector, Nesterov-Todd scaling;
+// second_order_cone.h). With the stresses eliminated, its Newton system is
+// the FE's stiffness form with a "tangent" per point,
+//     M = sum_p w_p^2 B_p' H_p^-1 B_p,   H_p = G_p' W_p^-2 G_p,
+// (forms: int e(v) . C e(du) dx with C = w_p H_p^-1), symmetric positive
+// definite, one factorisation per iteration: a cone program costs a few
+// tens of linear solves of the size of one Newton iteration.
+//
+// The factor of safety by strength reduction (c/F, tan(phi)/F) is where
+// lambda(F) = 1, found by the secant on log lambda against log F.
+#pragma once
+
+#include "newton_solver.h"
+
+#include <dolfinx/fem/Expression.h>
+#include <dolfinx/fem/Form.h>
+#include <dolfinx/fem/Function.h>
+#include <dolfinx/fem/FunctionSpace.h>
+#include <dolfinx/la/Vector.h>
+#include <dolfinx/la/petsc.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace hopper::plasticity
+{
+class PlasticProblem;
+
+/// What the cone program needs of a discretised body: its equilibrium
+/// operator as forms on the FE's material points (DG0 / DG1 point-state
+/// coefficients, forms/plasticity.py), its supports and its load.
+struct DiscreteBody
+{
+  std::shared_ptr<const dolfinx::fem::FunctionSpace> V;
+  /// The supports: the dofs these conditions hold (their values are not used).
+  BCs supports;
+  /// int s . e4(v) dx with the stress coefficient `stress` (s = (sxx, syy,
+  /// szz, sxy) at the points), no load.
+  std::shared_ptr<dolfinx::fem::Form<T>> internal_force;
+  std::shared_ptr<dolfinx::fem::Function<T>> stress;
+  /// int e4(v) . C e4(du) dx with the 16-component coefficient `tangent`.
+  std::shared_ptr<dolfinx::fem::Form<T>> stiffness;
+  std::shared_ptr<dolfinx::fem::Function<T>> tangent;
+  /// e4(velocity) = (exx, eyy, 0, gamma_xy) at the points.
+  std::shared_ptr<dolfinx::fem::Expression<T>> strain;
+  std::shared_ptr<dolfinx::fem::Function<T>> velocity;
+  /// The load at lambda = 1, assembled on V (before the supports).
+  std::vector<T> load;
+};
+
+/// The linear solver of the interior point (for LinearSolver): MUMPS's
+/// LU without its null-pivot detection, which takes the small pivots of
+/// the scaled system near the optimum for zero ones.
+std::vector<std::pair<std::string, std::string>> static_limit_solver_options();
+
+/// The body of a PlasticProblem (forms/plasticity.py): its space, its
+/// Dirichlet conditions as supports, its own weight `unit_weight` (N/m^3,
+/// along -y) as the load.
+DiscreteBody plasticity_body(const PlasticProblem& problem, double unit_weight);
+
+struct ConeProgramSettings
+{
+  /// Relative primal and dual residuals at the optimum.
+  double tolerance = 1e-8;
+  /// Relative gap at the optimum: lambda <= optimum <= lambda (1 + this),
+  /// up to the residuals. (1e-9 reaches the same F to 5 digits on the
+  /// slope in 1.2-1.5 times the iterations.)
+  double gap_tolerance = 1e-6;
+  int max_iterations = 100;
+  bool verbose = false;    // one line per iteration on stdout (rank 0)
+};
+
+struct ConeProgramResult
+{
+  double lambda = 0;       // the load factor (the primal objective)
+  double upper = 0;        // the dual objective: lambda <= upper
+  bool optimal = false;
+  int iterations = 0;
+  double seconds = 0;
+  std::string message;     // why it stopped, when not optimal
+};
+
+struct StrengthReductionResult
+{
+  double F = 0;            // lambda(F) = 1
+  bool converged = false;
+  int programs = 0;        // cone programs solved
+  int iterations = 0;      // interior-point iterations over them
+  double seconds = 0;
+  std::vector<std::pair<double, double>> history;  // (F, lambda(F))
+};
+
+class StaticLimit
+{
+public:
+  /// `cohesion` and `phi` per local cell (owned first, as the mesh numbers
+  /// them; ghosts ignored), phi > 0 everywhere (the cone is then a proper
+  /// one in the stresses; Tresca, phi = 0, leaves the mean stress free and is
+  /// not supported). `stress_scale`: the stresses are solved for in this
+  /// unit (e.g. rho g H), for the interior point's scaling.
+  StaticLimit(DiscreteBody body, std::vector<double> cohesion, std::vector<double> phi,
+              double stress_scale, LinearSolver& solver);
+  ~StaticLimit();
+  StaticLimit(const StaticLimit&) = delete;
+  StaticLimit& operator=(const StaticLimit&) = delete;
+
+  /// lambda for the strength divided by F: c/F, tan(phi)/F.
+  ConeProgramResult load_factor(double F, const ConeProgramSettings& settings = {});
+  /// F with lambda(F) = 1 to |lambda - 1| <= tol, from F = 1.
+  StrengthReductionResult factor_of_safety(double tol = 1e-4,
+                                           const ConeProgramSettings& settings = {});
+
+  /// The collapse mechanism of the last cone program: the velocity field
+  /// (its dual) with f(v) = 1, zero where the body stands still.
+  std::shared_ptr<dolfinx::fem::Function<T>> mechanism() const { return _mechanism; }
+  /// Material points (owned).
+  std::size_t num_points() const { return _weights.size(); }
+
+private:
+  class Workspace;
+  DiscreteBody _body;
+  std::vector<double> _cohesion, _phi;  // per owned cell
+  double _S;
+  LinearSolver& _solver;
+  int _npts = 1;
+  std::int32_t _owned_cells = 0;
+  std::vector<double> _vinv, _weights;  // point-value inverse; w_p per owned point
+  std::vector<std::int32_t> _support_dofs;  // owned and ghost dofs held
+  std::shared_ptr<dolfinx::fem::Function<T>> _mechanism;
+  std::unique_ptr<Workspace> _work;
+};
+
+} // namespace hopper::plasticity

@@ -24,9 +24,10 @@
 #
 # Declared for FFCx (names as in equilibrium.py, so the driver binds both
 # alike): F_p{k}, J_p{k}, wall_{straight,converging}_f{x,y}_p{k},
-# wall_pressure_cell_p{k}, wall_shear_cell_p{k}; and load_p{k}, the self
+# wall_pressure_cell_p{k}, wall_shear_cell_p{k}; load_p{k}, the self
 # weight alone (the reference of Newton's relative tolerance: F(0) is not
-# the load when the stress is a state).
+# the load when the stress is a state); and limit_internal_p{k},
+# limit_stiffness_p{k}, the operators of the discrete static limit.
 
 from ufl import (Coefficient, Constant, FiniteElement, TestFunction,
                  TrialFunction, VectorElement, as_matrix, as_tensor, as_vector,
@@ -88,6 +89,13 @@ def forms_of_degree(k):
     return {f"u_p{k}": u, f"stress_p{k}": s, f"tangent_p{k}": ct,
             f"F_p{k}": F, f"J_p{k}": J,
             f"load_p{k}": dot(pm.body_force(rho, g), v) * dx_load,
+            # The discrete static limit (src/plasticity/static_limit.h): the
+            # powder's internal virtual work for any point stress s, and the
+            # same cells' stiffness for any point "tangent" C (its normal
+            # equations). No load and no wall terms: its walls are cone
+            # constraints on wall tractions.
+            f"limit_internal_p{k}": inner(tensor_of(s), sym(grad(v))) * dx,
+            f"limit_stiffness_p{k}": dot(strain4(v), dot(C, strain4(du))) * dx,
             **pm.wall_functionals(u, sigma, n, gamma, mu, adhesion, wall_law, q,
                                   ds_straight, ds_converging, k)}
 
@@ -98,4 +106,4 @@ globals().update(_p1)
 globals().update(_p2)
 
 forms = [f for name, f in {**_p1, **_p2}.items()
-         if name.startswith(("F_", "J_", "wall_", "load_"))]
+         if name.startswith(("F_", "J_", "wall_", "load_", "limit_"))]

@@ -193,6 +193,7 @@ Case read_case(const std::filesystem::path& file)
   c.opening.newton_max_iterations
       = op.integer("newton_max_iterations", kCollapseNewtonCap, 5, 10000);
   c.opening.retry_stalled_steps = op.boolean("retry_stalled_steps", false);
+  c.opening.static_limit = op.boolean("static_limit", true);
   c.opening.unloading_factor = op.number("unloading_factor", 1.0, Range{1.0, 1e3, false, false});
   c.opening.clip_tension = op.boolean("clip_tension", false);
   // Decided below, with the formulation: "principal" is the default (and

@@ -172,6 +172,8 @@ struct OpeningSettings
   /// A stalled step (the cap reached, no solver error) tried again with the
   /// other line search before it is judged (CollapseSettings).
   bool retry_stalled_steps = false;
+  /// The discrete static limit beside the search (CollapseSettings::static_limit).
+  bool static_limit = true;
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

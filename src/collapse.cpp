@@ -1,4 +1,5 @@
 #include "collapse.h"
+#include "plasticity/static_limit.h"
 
 #include "cascade.h"
 #include "filling.h"
@@ -182,6 +183,51 @@ private:
 };
 } // namespace
 
+StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose)
+{
+  StaticLimitCheck r;
+  if (model.tension_cutoff() < 1)
+  {
+    r.note = "not computed: its cone has the tension cut-off at the apex only";
+    return r;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  try
+  {
+    auto mesh = model.mesh();
+    auto cells = mesh->topology().index_map(2);
+    const std::size_t n = cells->size_local() + cells->num_ghosts();
+    std::vector<double> cohesion(n, 0.0), phi(n, model.friction_angle());
+    auto c = model.material().cohesion()->x()->array();
+    auto dofmap = model.material().cohesion()->function_space()->dofmap();
+    for (std::int32_t cell : model.active_cells())
+      cohesion[cell] = c[dofmap->cell_dofs(cell)[0]];
+    LinearSolver solver(mesh->comm(), "hopper_limit_", plasticity::static_limit_solver_options());
+    plasticity::ConeProgramSettings cp;
+    cp.verbose = verbose;
+    auto solve = [&](bool friction)
+    {
+      plasticity::StaticLimit limit(model.limit_body(friction), cohesion, phi, 0.0, solver);
+      const plasticity::StrengthReductionResult F = limit.factor_of_safety(1e-4, cp);
+      r.programs += F.programs;
+      r.iterations += F.iterations;
+      if (!F.converged)
+        throw std::runtime_error("the secant for lambda(F) = 1 did not converge");
+      return F.F;
+    };
+    r.F = solve(true);
+    if (model.coulomb_walls() and !model.associated_wall_slip())
+      r.F_lower = solve(false);
+    r.computed = true;
+  }
+  catch (const std::exception& e)
+  {
+    r.note = std::string("not computed: ") + e.what();
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
 CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
                                  const NewtonSettings& newton, const Geometry& g,
                                  const CollapseSettings& settings, bool verbose)
@@ -223,6 +269,8 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   };
   model.set_gate_support(1.0);
   body.commit();
+  if (settings.static_limit)
+    A.static_limit = static_limit_check(model, verbose);
   // A failed release step is a mechanism by the search's own criterion
   // (limit_analysis.h), with the released fraction of the gate force as the
   // load parameter.
@@ -735,6 +783,18 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"below_range", a.below_range},
                       {"solves", a.search.steps},
                       {"gate_release_seconds", a.gate_release_seconds},
+                      {"static_limit",
+                       {{"computed", a.static_limit.computed},
+                        {"factor_of_safety", a.static_limit.computed
+                                                 ? nlohmann::json(a.static_limit.F)
+                                                 : nlohmann::json()},
+                        {"factor_of_safety_lower", a.static_limit.bracket()
+                                                       ? nlohmann::json(a.static_limit.F_lower)
+                                                       : nlohmann::json()},
+                        {"cone_programs", a.static_limit.programs},
+                        {"interior_point_iterations", a.static_limit.iterations},
+                        {"seconds", a.static_limit.seconds},
+                        {"note", a.static_limit.note}}},
                       {"search_seconds", a.search.seconds},
                       {"confirmed", a.search.confirmed},
                       {"confirmed_by_converged_path", a.search.confirmed_by_path},

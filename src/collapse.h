@@ -21,6 +21,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+
 namespace hopper
 {
 /// The loosest equilibrium tolerance of the collapse analysis's solves.
@@ -84,7 +86,28 @@ struct CollapseSettings
   /// An arch whose bracket ends (no equilibrium) at or below this F is
   /// reported at the margin ([opening] marginal_factor, kMarginalFactor).
   double marginal_factor = kMarginalFactor;
+  /// The discrete static limit beside the search ([opening] static_limit):
+  /// the cone program of the same cells (src/plasticity/static_limit.h).
+  bool static_limit = true;
   plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
+};
+
+/// The factor of safety by the discrete static limit of the powder as it
+/// stands when the gate has gone: no load steps, no Newton. With fixed
+/// walls and with Coulomb walls whose slip is associated it is the limit
+/// the associated search approaches from below; the physical Coulomb wall
+/// (slip without dilation) has only a bracket, [F_lower, F], F_lower the
+/// same program with the wall's adhesion alone (docs/numerics.md, "An
+/// independent F").
+struct StaticLimitCheck
+{
+  bool computed = false;
+  double F = NAN;          // with the wall's friction
+  double F_lower = NAN;    // with its adhesion alone (a non-dilating Coulomb wall only)
+  bool bracket() const { return std::isfinite(F_lower); }
+  int programs = 0, iterations = 0;
+  double seconds = 0;
+  std::string note;        // why it was not computed, or what it does not cover
 };
 
 /// A cell tears when at least this fraction of its points is on the
@@ -137,7 +160,8 @@ struct CollapseAnalysis
   bool retry_stalled_steps = false;
   double marginal_factor = kMarginalFactor; // CollapseSettings::marginal_factor
   double gate_release_seconds = 0;
-  std::vector<std::string> gate_release_log; // one line per strength factor tried
+  std::vector<std::string> gate_release_log;
+  StaticLimitCheck static_limit; // one line per strength factor tried
   /// The displacement increment of the last step beyond collapse (from the
   /// last equilibrium; empty if none was recorded) and what it shows.
   std::shared_ptr<dolfinx::fem::Function<T>> mechanism_field;
@@ -186,6 +210,10 @@ struct CollapseAnalysis
 CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
                                  const NewtonSettings& newton, const Geometry& g,
                                  const CollapseSettings& settings = {}, bool verbose = false);
+
+/// The static limit of the model's powder with the gate open (the model's
+/// current active cells, cohesion and density).
+StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose = false);
 
 /// The factor of safety of the first round (the powder over the outlet as
 /// filled), as a critical width is found from: F where it is determined,

@@ -1,4 +1,5 @@
 #include "hopper_model.h"
+#include "plasticity/static_limit.h"
 #include "equilibrium.h"
 #include "plastic_equilibrium.h"
 #include "plasticity.h"
@@ -383,6 +384,55 @@ void HopperModel::rebuild()
     _problem->set_state_update([this] { _points->update(_active); });
     _problem->set_tangent_fallback([this] { _points->regularise_tangent(plasticity::kTangentBlend); });
   }
+}
+
+bool HopperModel::associated_wall_slip() const
+{
+  return _walls == WallCondition::coulomb and _constants.at("wall_law")->value[0] == 2.0;
+}
+
+plasticity::DiscreteBody HopperModel::limit_body(bool wall_friction) const
+{
+  if (!plastic() or _degree != 2)
+    throw std::invalid_argument(
+        "the static limit needs the Mohr-Coulomb model with P2 ([model] degree = 2)");
+  if (_walls == WallCondition::slip)
+    throw std::invalid_argument("the static limit takes fixed or Coulomb walls, not [walls] "
+                                "condition = \"slip\" (a bilateral wall)");
+  plasticity::DiscreteBody b;
+  b.V = _V;
+  b.cells = _active;
+  b.supports = {_bc_gate, _bc_walls, _bc_symmetry, _bc_inactive};
+  b.stress = std::make_shared<df::Function<T>>(_point_stress->function_space());
+  b.tangent = std::make_shared<df::Function<T>>(_point_tangent->function_space());
+  b.velocity = std::make_shared<df::Function<T>>(_V);
+  b.velocity->name = "collapse velocity";
+  const std::map<std::string, std::shared_ptr<const df::Function<T>>> coeffs
+      = {{"stress_p2", b.stress}, {"tangent_p2", b.tangent}};
+  const std::map<df::IntegralType, const dm::MeshTags<int>*> subdomains
+      = {{df::IntegralType::cell, _cell_tags.get()}};
+  auto make = [&](ufcx_form* form)
+  {
+    std::vector<std::shared_ptr<const df::FunctionSpace>> spaces(form->rank, _V);
+    return std::make_shared<df::Form<T>>(
+        df::create_form<T>(*form, spaces, coeffs, {}, subdomains, _mesh));
+  };
+  b.internal_force = make(form_plastic_equilibrium_limit_internal_p2);
+  b.stiffness = make(form_plastic_equilibrium_limit_stiffness_p2);
+  b.strain = std::make_shared<df::Expression<T>>(df::create_expression<T>(
+      *expression_plasticity_strain_p2, {{"u_p2", b.velocity}}, {}, _mesh));
+  dolfinx::la::Vector<T> f(_V->dofmap()->index_map, _V->dofmap()->index_map_bs());
+  df::assemble_vector<T>(f.mutable_array(), *_load);
+  f.scatter_rev(std::plus<T>());
+  b.load.assign(f.array().begin(), f.array().end());
+  if (_walls == WallCondition::coulomb)
+  {
+    auto indices = _wall_tags->indices();
+    b.wall_facets.assign(indices.begin(), indices.end());
+    b.wall_friction = wall_friction ? _constants.at("mu")->value[0] : 0.0;
+    b.wall_adhesion = _constants.at("adhesion")->value[0];
+  }
+  return b;
 }
 
 NewtonReport HopperModel::solve(LinearSolver& solver,

@@ -22,6 +22,7 @@ namespace hopper
 namespace plasticity
 {
 class MaterialPoints;
+struct DiscreteBody;
 }
 
 /// The Mohr-Coulomb model's constants ([model] material = "mohr_coulomb");
@@ -103,6 +104,21 @@ public:
   void refresh_state();
   const plasticity::MaterialPoints& points() const { return *_points; }
   plasticity::MaterialPoints& points() { return *_points; }
+  /// The active powder as the cone program of its discrete static limit
+  /// sees it (src/plasticity/static_limit.h): the same P2 space and points,
+  /// its weight, the gate, symmetry and fixed walls as supports, Coulomb
+  /// walls as traction cones (`wall_friction` false: with their adhesion
+  /// alone, the lower end of a non-dilating wall's bracket). Throws for
+  /// walls it cannot take (frictionless bilateral "slip").
+  plasticity::DiscreteBody limit_body(bool wall_friction = true) const;
+  /// The Mohr-Coulomb friction angle (rad) and tensile strength (a
+  /// fraction of the apex c cot(phi)) of the powder.
+  double friction_angle() const { return _plastic_settings.phi; }
+  double tension_cutoff() const { return _plastic_settings.tension_cutoff; }
+  /// Coulomb walls whose slip follows the associated rule ([walls]
+  /// flow_rule = "associated"); false for every other wall.
+  bool associated_wall_slip() const;
+  bool coulomb_walls() const { return _walls == WallCondition::coulomb; }
   /// Largest yield excess of the committed state over the owned powder
   /// cells, relative to the stress scale (round-off when admissible).
   double max_yield_excess() const;

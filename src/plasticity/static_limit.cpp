@@ -31,6 +31,9 @@ namespace
 /// (||b|| + ||M|| ||x||), or while a refinement halves the residual. (An
 /// inexact direction is corrected by the next iterate's residuals.)
 constexpr double kRefinedResidual = 1e-14;
+/// Where the end game loses the residuals, the best iterate is accepted if
+/// it is within this factor of every tolerance.
+constexpr double kBestIterateScore = 10;
 /// Refinement steps of each Newton direction on the full (unreduced) system.
 constexpr int kKktRefinements = 2;
 
@@ -116,6 +119,8 @@ DiscreteBody plasticity_body(const PlasticProblem& problem, double unit_weight)
   auto mesh = problem.mesh();
   DiscreteBody b;
   b.V = V;
+  b.cells.resize(mesh->topology().index_map(2)->size_local());
+  std::iota(b.cells.begin(), b.cells.end(), 0);
   b.supports = problem.bcs();
   auto space = p1 ? functionspace_form_plasticity_F_p1 : functionspace_form_plasticity_F_p2;
   auto space_J = p1 ? functionspace_form_plasticity_J_p1 : functionspace_form_plasticity_J_p2;
@@ -195,17 +200,22 @@ StaticLimit::StaticLimit(DiscreteBody body, std::vector<double> cohesion,
       _S(stress_scale), _solver(solver)
 {
   auto mesh = _body.V->mesh();
-  _owned_cells = mesh->topology().index_map(2)->size_local();
-  if (std::int32_t(_cohesion.size()) < _owned_cells or std::int32_t(_phi.size()) < _owned_cells)
-    throw std::invalid_argument("StaticLimit: cohesion and phi are needed for every owned cell");
-  for (std::int32_t c = 0; c < _owned_cells; ++c)
+  auto cell_map = mesh->topology().index_map(2);
+  _local_cells = cell_map->size_local() + cell_map->num_ghosts();
+  for (std::int32_t c : _body.cells)
+  {
+    if (c < 0 or c >= cell_map->size_local())
+      throw std::invalid_argument("StaticLimit: the body's cells must be owned local cells");
+    if (c >= std::int32_t(_cohesion.size()) or c >= std::int32_t(_phi.size()))
+      throw std::invalid_argument("StaticLimit: cohesion and phi are needed for every cell");
     if (!(_phi[c] > 0 and _phi[c] < M_PI / 2) or !(_cohesion[c] >= 0))
       throw std::invalid_argument(fmt::format(
           "StaticLimit: cell {}: phi = {} rad, c = {} Pa: the cone program needs "
           "0 < phi < pi/2 and c >= 0",
           c, _phi[c], _cohesion[c]));
-  if (!(_S > 0))
-    throw std::invalid_argument("StaticLimit: the stress scale must be positive");
+  }
+  if (!(_S >= 0))
+    throw std::invalid_argument("StaticLimit: the stress scale must not be negative");
   const auto [X, shape] = _body.strain->X();
   _npts = static_cast<int>(shape[0]);
   _vinv = point_value_inverse(X, _npts);
@@ -216,15 +226,86 @@ StaticLimit::StaticLimit(DiscreteBody body, std::vector<double> cohesion,
     for (int q = 0; q < 3; ++q)
       for (int j = 0; j < 3; ++j)
         wq[q] += _vinv[j * 3 + q] / 6.0;
-  const std::vector<double> det = jacobian_determinants(*mesh, _owned_cells);
-  _weights.resize(std::size_t(_owned_cells) * _npts);
-  for (std::int32_t c = 0; c < _owned_cells; ++c)
+  const std::vector<double> det = jacobian_determinants(*mesh, cell_map->size_local());
+  for (std::int32_t c : _body.cells)
     for (int q = 0; q < _npts; ++q)
-      _weights[std::size_t(c) * _npts + q] = wq[q] * det[c];
+      _weights.push_back(wq[q] * det[c]);
   for (const auto& bc : _body.supports)
   {
     const auto [dofs, n_owned] = bc->dof_indices();
     _support_dofs.insert(_support_dofs.end(), dofs.begin(), dofs.end());
+  }
+
+  // Wall points: three Gauss points per facet (Gauss-Legendre on [0, 1]).
+  if (!_body.wall_facets.empty())
+  {
+    if (_body.V->element()->space_dimension() != 12)
+      throw std::invalid_argument("StaticLimit: wall tractions need the P2 vector space");
+    const bool friction = _body.wall_friction > 0 or _body.wall_adhesion > 0;
+    _wall_vars = friction ? 2 : 1;
+    _wall_cones = friction ? 3 : 1;
+    const auto& topology = mesh->topology();
+    auto f_to_c = topology.connectivity(1, 2);
+    auto f_to_v = topology.connectivity(1, 0);
+    auto c_to_v = topology.connectivity(2, 0);
+    if (!f_to_c or !f_to_v or !c_to_v)
+      throw std::runtime_error("StaticLimit: the mesh's facet connectivity is missing");
+    auto x = mesh->geometry().x();
+    const auto& xdofs = mesh->geometry().dofmap();
+    const double g = std::sqrt(3.0 / 5.0);
+    const std::array<double, 3> gs{0.5 - 0.5 * g, 0.5, 0.5 + 0.5 * g}, gw{5.0 / 18, 8.0 / 18, 5.0 / 18};
+    for (std::int32_t f : _body.wall_facets)
+    {
+      const std::int32_t c = f_to_c->links(f)[0];
+      auto cv = c_to_v->links(c);
+      auto fv = f_to_v->links(f);
+      int lf = 0;  // the local facet: opposite the vertex not on it
+      while (lf < 3 and (cv[lf] == fv[0] or cv[lf] == fv[1]))
+        ++lf;
+      if (lf == 3 or fv.size() != 2)
+        throw std::runtime_error("StaticLimit: a wall facet is not a facet of its cell");
+      const int ia = (lf + 1) % 3, ib = (lf + 2) % 3;
+      auto cd = _body.V->dofmap()->cell_dofs(c);
+      auto nodes = xdofs.links(c);
+      const double* pa = &x[3 * nodes[ia]];
+      const double* pb = &x[3 * nodes[ib]];
+      const double* po = &x[3 * nodes[lf]];
+      const double L = std::hypot(pb[0] - pa[0], pb[1] - pa[1]);
+      std::array<double, 2> t{(pb[0] - pa[0]) / L, (pb[1] - pa[1]) / L}, n{t[1], -t[0]};
+      if (n[0] * (pa[0] - po[0]) + n[1] * (pa[1] - po[1]) < 0)
+        n = {-n[0], -n[1]};  // outward from the powder
+      for (int q = 0; q < 3; ++q)
+      {
+        const double r = gs[q];
+        _wall.push_back({{cd[ia], cd[ib], cd[3 + lf]},
+                         {(1 - r) * (1 - 2 * r), r * (2 * r - 1), 4 * r * (1 - r)}, n, t,
+                         gw[q] * L});
+      }
+    }
+  }
+  if (_S == 0)
+  {
+    // Automatic: the mean unit weight times the body's height (rho g H).
+    double weight = 0, ymin = INFINITY, ymax = -INFINITY;
+    const std::size_t owned = 2 * std::size_t(_body.V->dofmap()->index_map->size_local());
+    for (std::size_t i = 1; i < owned; i += 2)
+      weight -= _body.load[i];
+    auto x = mesh->geometry().x();
+    const auto& xdofs = mesh->geometry().dofmap();
+    for (std::int32_t c : _body.cells)
+      for (std::int32_t node : xdofs.links(c))
+      {
+        ymin = std::min(ymin, x[3 * node + 1]);
+        ymax = std::max(ymax, x[3 * node + 1]);
+      }
+    MPI_Comm comm = mesh->comm();
+    const double area = sum_over_ranks(comm, std::accumulate(_weights.begin(), _weights.end(), 0.0));
+    weight = sum_over_ranks(comm, weight);
+    ymax = -min_over_ranks(comm, -ymax);
+    ymin = min_over_ranks(comm, ymin);
+    _S = std::abs(weight) / area * (ymax - ymin);
+    if (!(_S > 0))
+      throw std::invalid_argument("StaticLimit: the body carries no load");
   }
   _mechanism = std::make_shared<df::Function<T>>(_body.V);
   _mechanism->name = "collapse mechanism";
@@ -241,23 +322,30 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
   Workspace& w = *_work;
-  const std::size_t N = _weights.size();
-  const double N_all = sum_over_ranks(comm, double(N));
+  const std::vector<std::int32_t>& cells = _body.cells;
   const int npts = _npts;
-  std::vector<std::int32_t> cells(_owned_cells);
-  std::iota(cells.begin(), cells.end(), 0);
+  const std::size_t N = _weights.size();           // material points (Q3 cones)
+  const std::size_t K = _wall.size();              // wall points
+  const int nv = _wall_vars, nc = _wall_cones;     // per wall point
+  const double cones = sum_over_ranks(comm, double(N + K * nc));
 
   // The reduced strength per point: h_p = (2 c cos(phi) / S, 0, 0), sin(phi).
   std::vector<double> h0(N), sp(N);
-  for (std::int32_t c = 0; c < _owned_cells; ++c)
+  for (std::size_t i = 0; i < cells.size(); ++i)
   {
+    const std::int32_t c = cells[i];
     const double phi = std::atan(std::tan(_phi[c]) / F);
     for (int q = 0; q < npts; ++q)
     {
-      h0[c * npts + q] = 2 * (_cohesion[c] / F) * std::cos(phi) / _S;
-      sp[c * npts + q] = std::sin(phi);
+      h0[i * npts + q] = 2 * (_cohesion[c] / F) * std::cos(phi) / _S;
+      sp[i * npts + q] = std::sin(phi);
     }
   }
+  // The wall's linear cones G_w t + s = h_w: -t_n >= 0, and with friction or
+  // adhesion a_w - mu t_n -+ t_t >= 0 (the wall's strength is not reduced).
+  const double mu = _body.wall_friction, aw = _body.wall_adhesion / _S;
+  const double Gw[3][2] = {{1, 0}, {mu, 1}, {mu, -1}};
+  const double hw[3] = {0, aw, aw};
   // f / S on the free dofs.
   auto zero_supports = [&](dl::la::Vector<T>& v)
   {
@@ -270,10 +358,12 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
   zero_supports(w.f);
   const double f_norm = dl::la::norm(w.f);
   const double h_norm = std::sqrt(sum_over_ranks(
-      comm, std::inner_product(h0.begin(), h0.end(), h0.begin(), 0.0)));
+      comm, std::inner_product(h0.begin(), h0.end(), h0.begin(), 0.0)
+                + K * (hw[1] * hw[1] + hw[2] * hw[2]) * (nc == 3)));
 
-  // --- operators on point fields (3 components per owned point) ---------------
-  // e(v) at the points: (exx, eyy, gamma_xy).
+  // --- the operators ---------------------------------------------------------
+  // A_sigma' v at the points: w_p e(v) (exx, eyy, gamma_xy): strain() gives e(v).
+  std::vector<double> table;
   auto strain = [&](const dl::la::Vector<T>& v, std::vector<double>& e)
   {
     std::copy(v.array().begin(), v.array().end(), _body.velocity->x()->mutable_array().begin());
@@ -288,27 +378,56 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       e[3 * p + 2] = t.data[4 * p + 3];
     }
   };
-  // A_sigma x = int x . e(v) dx (the forms multiply by w_p), free dofs.
-  std::vector<double> point4;
-  auto internal_force = [&](const std::vector<double>& x, dl::la::Vector<T>& out)
+  // A_t' v at the wall points: -w (v.n, v.t) (the wall's traction t_n n +
+  // t_t t acts on the powder: A_t t = -sum w N' t enters the equilibrium as
+  // the support it gives).
+  auto wall_rates = [&](const dl::la::Vector<T>& v, std::vector<double>& r)
   {
-    point4.assign(4 * N, 0.0);
-    for (std::size_t p = 0; p < N; ++p)
+    r.resize(nv * K);
+    auto a = v.array();
+    for (std::size_t k = 0; k < K; ++k)
     {
-      point4[4 * p] = x[3 * p];
-      point4[4 * p + 1] = x[3 * p + 1];
-      point4[4 * p + 3] = x[3 * p + 2];
+      const WallPoint& P = _wall[k];
+      double u[2] = {0, 0};
+      for (int j = 0; j < 3; ++j)
+        for (int d = 0; d < 2; ++d)
+          u[d] += P.N[j] * a[2 * P.dofs[j] + d];
+      r[nv * k] = -P.w * (u[0] * P.n[0] + u[1] * P.n[1]);
+      if (nv == 2)
+        r[nv * k + 1] = -P.w * (u[0] * P.t[0] + u[1] * P.t[1]);
     }
+  };
+  // A_sigma x + A_t t on the free dofs (the forms multiply x by w_p).
+  std::vector<double> point4(std::size_t(_local_cells) * npts * 4, 0.0);
+  auto internal_force = [&](const std::vector<double>& x, const std::vector<double>& t,
+                            dl::la::Vector<T>& out)
+  {
+    for (std::size_t i = 0; i < cells.size(); ++i)
+      for (int q = 0; q < npts; ++q)
+      {
+        const std::size_t p = i * npts + q, o = 4 * (std::size_t(cells[i]) * npts + q);
+        point4[o] = x[3 * p];
+        point4[o + 1] = x[3 * p + 1];
+        point4[o + 3] = x[3 * p + 2];
+      }
     write_point_values(point4, 4, npts, _vinv, *_body.stress, cells);
     std::fill(out.mutable_array().begin(), out.mutable_array().end(), 0.0);
     df::assemble_vector<T>(out.mutable_array(), *_body.internal_force);
+    auto o = out.mutable_array();
+    for (std::size_t k = 0; k < K; ++k)
+    {
+      const WallPoint& P = _wall[k];
+      const double tn = t[nv * k], tt = nv == 2 ? t[nv * k + 1] : 0.0;
+      for (int j = 0; j < 3; ++j)
+        for (int d = 0; d < 2; ++d)
+          o[2 * P.dofs[j] + d] -= P.w * P.N[j] * (tn * P.n[d] + tt * P.t[d]);
+    }
     out.scatter_rev(std::plus<T>());
     zero_supports(out);
   };
-  // M x = b by the factorisation of this iteration, refined: near the
-  // optimum the scaling makes M ill-conditioned (the points at the yield
-  // surface and those inside it differ by many orders), and a direct solve
-  // then loses digits that a few refinement steps recover.
+  // M x = b by the factorisation of this iteration, refined while that
+  // pays: the backward error of a direct solve is ~ eps ||M|| ||x||, which
+  // near the optimum is far above eps ||b||.
   KSP ksp = _solver.ksp();
   double worst_backward_error = 0;
   auto solve_M = [&](const dl::la::Vector<T>& b, dl::la::Vector<T>& x)
@@ -323,8 +442,6 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     VecDuplicate(w.rhs_petsc, &r);
     VecDuplicate(w.rhs_petsc, &dx);
     VecCopy(w.rhs_petsc, r);
-    // Refined while that pays: the backward error of a direct solve is
-    // ~ eps ||M|| ||x||, which near the optimum is far above eps ||b||.
     PetscReal r_norm = b_norm, M_norm = 0, x_norm = 0;
     MatNorm(w.M->mat(), NORM_INFINITY, &M_norm);
     for (int k = 0; k < 4; ++k)
@@ -349,37 +466,52 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     x.scatter_fwd();
   };
 
-  // --- the starting point: sigma = 0, lambda = 0, s = h (pushed inside where
-  // c = 0), z = (w_p / A) e (the scale of w_p e(y) for a velocity with f(y) ~ 1),
-  // y = 0.
+  // --- the starting point: sigma = 0, t = 0, lambda = 0, s = h (pushed
+  // inside where it is on the cone's boundary), z = (w_p / A) e (the scale
+  // of w_p e(y) for a velocity with f(y) ~ 1), y = 0.
   const double area = sum_over_ranks(comm, std::accumulate(_weights.begin(), _weights.end(), 0.0));
-  double h_mean = sum_over_ranks(comm, std::accumulate(h0.begin(), h0.end(), 0.0)) / N_all;
+  const double h_mean = sum_over_ranks(comm, std::accumulate(h0.begin(), h0.end(), 0.0))
+                        / sum_over_ranks(comm, double(N));
   std::vector<double> sig(3 * N, 0.0), s(3 * N, 0.0), z(3 * N, 0.0);
+  std::vector<double> tw(nv * K, 0.0), sw(nc * K), zw(nc * K);
   double lambda = 0;
   for (std::size_t p = 0; p < N; ++p)
   {
     s[3 * p] = std::max(h0[p], 1e-2 * h_mean);
     z[3 * p] = _weights[p] / area;
   }
+  for (std::size_t k = 0; k < K; ++k)
+    for (int i = 0; i < nc; ++i)
+    {
+      sw[nc * k + i] = std::max(hw[i], 1e-2 * h_mean);
+      zw[nc * k + i] = _wall[k].w * std::sqrt(area) / area;
+    }
   std::fill(w.y.mutable_array().begin(), w.y.mutable_array().end(), 0.0);
 
-  std::vector<double> e_y(3 * N), r_d(3 * N), r_g(3 * N), dsig(3 * N),
-      ds(3 * N), dz(3 * N), Pm(9 * N), tangent(16 * N, 0.0), Asig_tmp(3 * N), e_dy(3 * N),
-      ds_a(3 * N), dz_a(3 * N);
+  std::vector<double> e_y(3 * N), r_d(3 * N), r_g(3 * N), Pm(9 * N), tangent(16 * std::size_t(_local_cells) * npts, 0.0),
+      Asig(3 * N), e_dy(3 * N), ds(3 * N), ds_a(3 * N), dz_a(3 * N);
+  std::vector<double> wr_y(nv * K), r_dw(nv * K), r_gw(nc * K), dw(nc * K), lw(nc * K),
+      Pw(4 * K), Hw(4 * K), Aw(nv * K), wr_dy(nv * K), dsw(nc * K), dsw_a(nc * K), dzw_a(nc * K);
   std::vector<soc::Scaling> W(N);
   std::vector<soc::Vec> lam(N);
+  static constexpr int slot[3] = {0, 1, 3};
 
   ConeProgramResult result;
+  struct Best
+  {
+    double score = INFINITY, lambda = 0, upper = 0, gap = 0;
+    int iteration = 0;
+  } best;
   for (int it = 0; it < settings.max_iterations; ++it)
   {
-    // Residuals: r_d = A' y + G' z + c (sigma part; lambda part -1 - f.y),
-    // r_p = A_sigma sigma - lambda f, r_g = G sigma + s - h.
+    // Residuals: r_d = A' y + G' z + c (the lambda row: -1 - f.y),
+    // r_p = A_sigma sigma + A_t t - lambda f, r_g = G x + s - h.
     strain(w.y, e_y);
+    wall_rates(w.y, wr_y);
     double rd2 = 0, rg2 = 0, gap = 0, hz = 0;
     for (std::size_t p = 0; p < N; ++p)
     {
-      const soc::Vec zp{z[3 * p], z[3 * p + 1], z[3 * p + 2]};
-      const soc::Vec gt = GT_times(sp[p], zp);
+      const soc::Vec gt = GT_times(sp[p], {z[3 * p], z[3 * p + 1], z[3 * p + 2]});
       const soc::Vec gs = G_times(sp[p], &sig[3 * p]);
       for (int i = 0; i < 3; ++i)
       {
@@ -391,8 +523,29 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       }
       hz += h0[p] * z[3 * p];
     }
+    for (std::size_t k = 0; k < K; ++k)
+    {
+      for (int j = 0; j < nv; ++j)
+      {
+        double gz = 0;
+        for (int i = 0; i < nc; ++i)
+          gz += Gw[i][j] * zw[nc * k + i];
+        r_dw[nv * k + j] = wr_y[nv * k + j] + gz;
+        rd2 += r_dw[nv * k + j] * r_dw[nv * k + j];
+      }
+      for (int i = 0; i < nc; ++i)
+      {
+        double gt = 0;
+        for (int j = 0; j < nv; ++j)
+          gt += Gw[i][j] * tw[nv * k + j];
+        r_gw[nc * k + i] = gt + sw[nc * k + i] - hw[i];
+        rg2 += r_gw[nc * k + i] * r_gw[nc * k + i];
+        gap += sw[nc * k + i] * zw[nc * k + i];
+        hz += hw[i] * zw[nc * k + i];
+      }
+    }
     const double rd_lambda = -1 - dl::la::inner_product(w.f, w.y);
-    internal_force(sig, w.r_p);
+    internal_force(sig, tw, w.r_p);
     {
       auto rp = w.r_p.mutable_array();
       auto fa = w.f.array();
@@ -408,32 +561,44 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     const double dual = std::sqrt(rd2);
     const double rel_gap = gap / std::max(std::abs(lambda), 1e-6);
     result.lambda = lambda;
-    result.upper = hz;  // -(dual objective) = h' z
+    result.upper = hz;  // -(the dual objective) = h' z
     result.iterations = it;
     if (settings.verbose and rank == 0)
       std::cout << fmt::format("    ipm {:3d}: lambda {:.8f} (h.z {:.8f}), primal {:.2e}, "
                                "dual {:.2e}, gap {:.2e}, solves' backward error {:.1e}\n",
                                it, lambda, hz, primal, dual, rel_gap, worst_backward_error);
     worst_backward_error = 0;
-    if (primal <= settings.tolerance and dual <= settings.tolerance
+    if (primal <= settings.tolerance and dual <= settings.dual_tolerance
         and rel_gap <= settings.gap_tolerance)
     {
       result.optimal = true;
       break;
     }
-    const double mu = gap / N_all;
+    // The end game can lose the residuals (the scaling's condition grows as
+    // 1/gap): the best iterate so far is kept, and where the residuals have
+    // grown a hundredfold from it, the method stops there.
+    const double score = std::max({primal / settings.tolerance, dual / settings.dual_tolerance,
+                                   rel_gap / settings.gap_tolerance});
+    if (score < best.score)
+      best = {score, lambda, hz, rel_gap, it};
+    else if (best.score < 1e3 and std::max(primal / settings.tolerance, dual / settings.dual_tolerance)
+                                      > 100 * std::max(best.score, 1.0))
+      break;
+    const double mu_c = gap / cones;
 
-    // Scaling, P_p = G^-1 W (so H_p^-1 = P P', a Gram matrix: W^2 is never
-    // formed, whose small eigenvalues would be lost to cancellation near the
-    // optimum), and M = sum w_p^2 B' H^-1 B.
-    static constexpr int slot[3] = {0, 1, 3};
-    for (std::size_t p = 0; p < N; ++p)
+    // Scaling. Material points: P_p = G^-1 W, so that H_p^-1 = P P' is a Gram
+    // matrix (W^2 is never formed: its small eigenvalues would be lost to
+    // cancellation near the optimum). Wall points (linear cones): W =
+    // diag(d), d = sqrt(s/z); G^ = W^-1 G = Q R, H^-1 = R^-1 R^-T.
+    bool left = false;
+    for (std::size_t p = 0; p < N and !left; ++p)
     {
       const soc::Vec sp3{s[3 * p], s[3 * p + 1], s[3 * p + 2]};
       const soc::Vec zp{z[3 * p], z[3 * p + 1], z[3 * p + 2]};
       if (!soc::interior(sp3) or !soc::interior(zp))
       {
         result.message = fmt::format("iterate left the cone at point {} (iteration {})", p, it);
+        left = true;
         break;
       }
       W[p] = soc::Scaling::of(sp3, zp);
@@ -444,18 +609,66 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       {
         soc::Vec e{0, 0, 0};
         e[j] = 1;
-        const soc::Vec col = W[p].times(e);  // W e_j
+        const soc::Vec col = W[p].times(e);
         for (int i = 0; i < 3; ++i)
           P[3 * i + j] = Gi[i][0] * col[0] + Gi[i][1] * col[1] + Gi[i][2] * col[2];
       }
+      const std::size_t cp = std::size_t(cells[p / npts]) * npts + p % npts;
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j)
-        {
-          const double v = P[3 * i] * P[3 * j] + P[3 * i + 1] * P[3 * j + 1] + P[3 * i + 2] * P[3 * j + 2];
-          tangent[16 * p + 4 * slot[i] + slot[j]] = _weights[p] * v;
-        }
+          tangent[16 * cp + 4 * slot[i] + slot[j]]
+              = _weights[p]
+                * (P[3 * i] * P[3 * j] + P[3 * i + 1] * P[3 * j + 1] + P[3 * i + 2] * P[3 * j + 2]);
     }
-    if (!result.message.empty())
+    for (std::size_t k = 0; k < K and !left; ++k)
+    {
+      double Gh[3][2];
+      for (int i = 0; i < nc; ++i)
+      {
+        const double si = sw[nc * k + i], zi = zw[nc * k + i];
+        if (!(si > 0 and zi > 0))
+        {
+          result.message = fmt::format("iterate left the wall's cone at point {} (iteration {})", k, it);
+          left = true;
+          break;
+        }
+        dw[nc * k + i] = std::sqrt(si / zi);
+        lw[nc * k + i] = std::sqrt(si * zi);
+        for (int j = 0; j < nv; ++j)
+          Gh[i][j] = Gw[i][j] / dw[nc * k + i];
+      }
+      if (left)
+        break;
+      double* Pk = &Pw[4 * k];
+      double* Hk = &Hw[4 * k];
+      double r11 = 0;
+      for (int i = 0; i < nc; ++i)
+        r11 += Gh[i][0] * Gh[i][0];
+      r11 = std::sqrt(r11);
+      if (nv == 1)
+      {
+        Pk[0] = 1 / r11;
+        Hk[0] = Pk[0] * Pk[0];
+        continue;
+      }
+      double r12 = 0, r22 = 0;
+      for (int i = 0; i < nc; ++i)
+        r12 += Gh[i][0] * Gh[i][1] / r11;
+      for (int i = 0; i < nc; ++i)
+      {
+        const double v = Gh[i][1] - r12 * Gh[i][0] / r11;
+        r22 += v * v;
+      }
+      r22 = std::sqrt(r22);
+      Pk[0] = 1 / r11;
+      Pk[1] = -r12 / (r11 * r22);
+      Pk[2] = 0;
+      Pk[3] = 1 / r22;
+      Hk[0] = Pk[0] * Pk[0] + Pk[1] * Pk[1];
+      Hk[1] = Hk[2] = Pk[1] * Pk[3];
+      Hk[3] = Pk[3] * Pk[3];
+    }
+    if (left)
       break;
     write_point_values(tangent, 16, npts, _vinv, *_body.tangent, cells);
     {
@@ -463,6 +676,41 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       MatZeroEntries(A);
       df::assemble_matrix(dl::la::petsc::Matrix::set_block_fn(A, ADD_VALUES), *_body.stiffness,
                           _body.supports);
+      // The walls: sum w^2 N' E H^-1 E' N, E = [n t] (its first nv columns).
+      if (K > 0)
+      {
+        std::vector<char> held(w.f.array().size(), 0);
+        for (std::int32_t d : _support_dofs)
+          held[d] = 1;
+        auto add = dl::la::petsc::Matrix::set_fn(A, ADD_VALUES);
+        std::vector<std::int32_t> rows(6);
+        std::vector<T> block(36);
+        for (std::size_t k = 0; k < K; ++k)
+        {
+          const WallPoint& P = _wall[k];
+          const double* Hk = &Hw[4 * k];
+          double C[2][2];  // E H^-1 E'
+          for (int a = 0; a < 2; ++a)
+            for (int b = 0; b < 2; ++b)
+            {
+              const double Ea[2] = {P.n[a], P.t[a]}, Eb[2] = {P.n[b], P.t[b]};
+              double v = 0;
+              for (int i = 0; i < nv; ++i)
+                for (int j = 0; j < nv; ++j)
+                  v += Ea[i] * Hk[nv == 2 ? 2 * i + j : 0] * Eb[j];
+              C[a][b] = v;
+            }
+          for (int i = 0; i < 3; ++i)
+            for (int a = 0; a < 2; ++a)
+              rows[2 * i + a] = 2 * P.dofs[i] + a;
+          for (int i = 0; i < 6; ++i)
+            for (int j = 0; j < 6; ++j)
+              block[6 * i + j] = (held[rows[i]] or held[rows[j]])
+                                     ? 0.0
+                                     : P.w * P.w * P.N[i / 2] * P.N[j / 2] * C[i % 2][j % 2];
+          add(rows, rows, block);
+        }
+      }
       MatAssemblyBegin(A, MAT_FLUSH_ASSEMBLY);
       MatAssemblyEnd(A, MAT_FLUSH_ASSEMBLY);
       df::set_diagonal<T>(dl::la::petsc::Matrix::set_fn(A, INSERT_VALUES), *_body.V,
@@ -475,17 +723,16 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     const double fMf = dl::la::inner_product(w.f, w.Mf);
 
     // The Newton system
-    //   A' dy + G' dz = bx (sigma rows; lambda row: -f' dy = bl),
-    //   A dx = by,  G dsigma - W^2 dz = bz,
-    // by elimination, in the scaled unknowns: with bz^ = W^-1 bz and
-    // d^ = P' (bx - A' dy) (= W dz),
-    //   M dy + f dlambda = A P (P' bx + bz^) - by,  -f' dy = bl,
-    //   dsigma = P (d^ + bz^),  dz = W^-1 d^.
+    //   A' dy + G' dz = bx (x = sigma, t; the lambda row: -f' dy = bl),
+    //   A dx - f dlambda = by,  G dx - W^2 dz = bz,
+    // by elimination in the scaled unknowns zhat = W dz: with bz^ = W^-1 bz,
+    //   material: zhat = P' (bx - A' dy), dsigma = P (zhat + bz^);
+    //   walls: dt = H^-1 (bx + G^' bz^ - A' dy), zhat = G^ dt - bz^;
+    //   M dy + f dlambda = A H^-1 (bx + G' W^-2 bz) - by,  -f' dy = bl.
     // Then refined on the full system.
-    double dlambda = 0;
     struct Direction
     {
-      std::vector<double> sig, z, zhat;  // zhat = W dz
+      std::vector<double> sig, z, zhat, t, zw, zwhat;
       double lambda = 0;
     };
     auto P_times = [&](std::size_t p, const double* x, bool transpose)
@@ -497,13 +744,17 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
                          : P[3 * i] * x[0] + P[3 * i + 1] * x[1] + P[3 * i + 2] * x[2];
       return y;
     };
-    std::vector<double> bz_hat(3 * N);
-    auto kkt_solve = [&](const std::vector<double>& bx, double bl, const dl::la::Vector<T>& by,
-                         const std::vector<double>& bz, Direction& d, dl::la::Vector<T>& dy)
+    std::vector<double> bz_hat(3 * N), gw_(nv * K), bzw_hat(nc * K);
+    auto kkt_solve = [&](const std::vector<double>& bx, const std::vector<double>& bxw, double bl,
+                         const dl::la::Vector<T>& by, const std::vector<double>& bz,
+                         const std::vector<double>& bzw, Direction& d, dl::la::Vector<T>& dy)
     {
       d.sig.resize(3 * N);
       d.z.resize(3 * N);
       d.zhat.resize(3 * N);
+      d.t.resize(nv * K);
+      d.zw.resize(nc * K);
+      d.zwhat.resize(nc * K);
       for (std::size_t p = 0; p < N; ++p)
       {
         const soc::Vec bh = W[p].times({bz[3 * p], bz[3 * p + 1], bz[3 * p + 2]}, true);
@@ -513,10 +764,31 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
         for (int i = 0; i < 3; ++i)
         {
           bz_hat[3 * p + i] = bh[i];
-          Asig_tmp[3 * p + i] = Pu[i];
+          Asig[3 * p + i] = Pu[i];
         }
       }
-      internal_force(Asig_tmp, w.q);
+      for (std::size_t k = 0; k < K; ++k)
+      {
+        double g[2] = {0, 0};
+        for (int i = 0; i < nc; ++i)
+          bzw_hat[nc * k + i] = bzw[nc * k + i] / dw[nc * k + i];
+        for (int j = 0; j < nv; ++j)
+        {
+          g[j] = bxw[nv * k + j];
+          for (int i = 0; i < nc; ++i)
+            g[j] += Gw[i][j] / dw[nc * k + i] * bzw_hat[nc * k + i];
+          gw_[nv * k + j] = g[j];
+        }
+        const double* Hk = &Hw[4 * k];
+        if (nv == 1)
+          Aw[k] = Hk[0] * g[0];
+        else
+        {
+          Aw[2 * k] = Hk[0] * g[0] + Hk[1] * g[1];
+          Aw[2 * k + 1] = Hk[2] * g[0] + Hk[3] * g[1];
+        }
+      }
+      internal_force(Asig, Aw, w.q);
       {
         auto qa = w.q.mutable_array();
         auto ba = by.array();
@@ -533,6 +805,7 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       }
       dy.scatter_fwd();
       strain(dy, e_dy);
+      wall_rates(dy, wr_dy);
       for (std::size_t p = 0; p < N; ++p)
       {
         double a[3];
@@ -549,18 +822,43 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
           d.zhat[3 * p + i] = dh[i];
         }
       }
+      for (std::size_t k = 0; k < K; ++k)
+      {
+        const double* Hk = &Hw[4 * k];
+        double a[2] = {0, 0};
+        for (int j = 0; j < nv; ++j)
+          a[j] = gw_[nv * k + j] - wr_dy[nv * k + j];
+        if (nv == 1)
+          d.t[k] = Hk[0] * a[0];
+        else
+        {
+          d.t[2 * k] = Hk[0] * a[0] + Hk[1] * a[1];
+          d.t[2 * k + 1] = Hk[2] * a[0] + Hk[3] * a[1];
+        }
+        for (int i = 0; i < nc; ++i)
+        {
+          double gt = 0;
+          for (int j = 0; j < nv; ++j)
+            gt += Gw[i][j] / dw[nc * k + i] * d.t[nv * k + j];
+          d.zwhat[nc * k + i] = gt - bzw_hat[nc * k + i];
+          d.zw[nc * k + i] = d.zwhat[nc * k + i] / dw[nc * k + i];
+        }
+      }
     };
     Direction d, c;
-    std::vector<double> Rx(3 * N), Rz(3 * N), zhat(3 * N);
-    auto newton = [&](const std::vector<double>& bz)
+    std::vector<double> Rx(3 * N), Rz(3 * N), Rxw(nv * K), Rzw(nc * K);
+    auto newton = [&](const std::vector<double>& bz, const std::vector<double>& bzw)
     {
       for (std::size_t i = 0; i < 3 * N; ++i)
         Rx[i] = -r_d[i];
-      kkt_solve(Rx, -rd_lambda, w.r_p_negated(), bz, d, w.dy);
+      for (std::size_t i = 0; i < nv * K; ++i)
+        Rxw[i] = -r_dw[i];
+      kkt_solve(Rx, Rxw, -rd_lambda, w.r_p_negated(), bz, bzw, d, w.dy);
       for (int refinement = 0; refinement < kKktRefinements; ++refinement)
       {
         // Residuals of the full system at (d, dy).
         strain(w.dy, e_dy);
+        wall_rates(w.dy, wr_dy);
         for (std::size_t p = 0; p < N; ++p)
         {
           const soc::Vec gz = GT_times(sp[p], {d.z[3 * p], d.z[3 * p + 1], d.z[3 * p + 2]});
@@ -572,8 +870,25 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
             Rz[3 * p + i] = bz[3 * p + i] - (gs[i] - w2[i]);
           }
         }
+        for (std::size_t k = 0; k < K; ++k)
+        {
+          for (int j = 0; j < nv; ++j)
+          {
+            double gz = 0;
+            for (int i = 0; i < nc; ++i)
+              gz += Gw[i][j] * d.zw[nc * k + i];
+            Rxw[nv * k + j] = -r_dw[nv * k + j] - (wr_dy[nv * k + j] + gz);
+          }
+          for (int i = 0; i < nc; ++i)
+          {
+            double gt = 0;
+            for (int j = 0; j < nv; ++j)
+              gt += Gw[i][j] * d.t[nv * k + j];
+            Rzw[nc * k + i] = bzw[nc * k + i] - (gt - dw[nc * k + i] * d.zwhat[nc * k + i]);
+          }
+        }
         const double Rl = -rd_lambda + dl::la::inner_product(w.f, w.dy);
-        internal_force(d.sig, w.Ry);
+        internal_force(d.sig, d.t, w.Ry);
         {
           auto ry = w.Ry.mutable_array();
           auto rp = w.r_p.array();
@@ -581,12 +896,19 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
           for (std::size_t i = 0; i < ry.size(); ++i)
             ry[i] = -rp[i] - (ry[i] - d.lambda * fa[i]);
         }
-        kkt_solve(Rx, Rl, w.Ry, Rz, c, w.ddy);
+        kkt_solve(Rx, Rxw, Rl, w.Ry, Rz, Rzw, c, w.ddy);
         for (std::size_t i = 0; i < 3 * N; ++i)
         {
           d.sig[i] += c.sig[i];
           d.z[i] += c.z[i];
           d.zhat[i] += c.zhat[i];
+        }
+        for (std::size_t i = 0; i < nv * K; ++i)
+          d.t[i] += c.t[i];
+        for (std::size_t i = 0; i < nc * K; ++i)
+        {
+          d.zw[i] += c.zw[i];
+          d.zwhat[i] += c.zwhat[i];
         }
         d.lambda += c.lambda;
         auto da = w.dy.mutable_array();
@@ -595,78 +917,106 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
           da[i] += dd[i];
         w.dy.scatter_fwd();
       }
-      dsig = d.sig;
-      dz = d.z;
-      zhat = d.zhat;
-      dlambda = d.lambda;
     };
-    // Longest step in the cone for both s and z, all ranks.
-    auto step_length = [&](const std::vector<double>& a, const std::vector<double>& da,
-                           const std::vector<double>& b, const std::vector<double>& db)
+    // Longest step in the cones for the slacks and the duals, all ranks.
+    auto step_length = [&](const std::vector<double>& ds_, const std::vector<double>& dz_,
+                           const std::vector<double>& dsw_, const std::vector<double>& dzw_)
     {
       double alpha = std::numeric_limits<double>::infinity();
       for (std::size_t p = 0; p < N; ++p)
       {
-        alpha = std::min(alpha, soc::max_step({a[3 * p], a[3 * p + 1], a[3 * p + 2]},
-                                              {da[3 * p], da[3 * p + 1], da[3 * p + 2]}));
-        alpha = std::min(alpha, soc::max_step({b[3 * p], b[3 * p + 1], b[3 * p + 2]},
-                                              {db[3 * p], db[3 * p + 1], db[3 * p + 2]}));
+        alpha = std::min(alpha, soc::max_step({s[3 * p], s[3 * p + 1], s[3 * p + 2]},
+                                              {ds_[3 * p], ds_[3 * p + 1], ds_[3 * p + 2]}));
+        alpha = std::min(alpha, soc::max_step({z[3 * p], z[3 * p + 1], z[3 * p + 2]},
+                                              {dz_[3 * p], dz_[3 * p + 1], dz_[3 * p + 2]}));
+      }
+      for (std::size_t i = 0; i < nc * K; ++i)
+      {
+        if (dsw_[i] < 0)
+          alpha = std::min(alpha, -sw[i] / dsw_[i]);
+        if (dzw_[i] < 0)
+          alpha = std::min(alpha, -zw[i] / dzw_[i]);
       }
       return min_over_ranks(comm, alpha);
     };
 
-    // Predictor (affine scaling): r_c = -lambda o lambda, so W (lambda \ r_c) = -s:
-    // bz = -r_g + s, Delta s = -s - W^2 Delta z = -s - W zhat.
-    std::vector<double> bz(3 * N);
+    // Predictor (affine scaling): r_c = -lambda o lambda, so W (lambda \ r_c)
+    // = -s: bz = -r_g + s, ds = -s - W zhat.
+    std::vector<double> bz(3 * N), bzw(nc * K);
     for (std::size_t i = 0; i < 3 * N; ++i)
       bz[i] = -r_g[i] + s[i];
-    newton(bz);
+    for (std::size_t i = 0; i < nc * K; ++i)
+      bzw[i] = -r_gw[i] + sw[i];
+    newton(bz, bzw);
     for (std::size_t p = 0; p < N; ++p)
     {
-      const soc::Vec v = W[p].times({zhat[3 * p], zhat[3 * p + 1], zhat[3 * p + 2]});
+      const soc::Vec v = W[p].times({d.zhat[3 * p], d.zhat[3 * p + 1], d.zhat[3 * p + 2]});
       for (int i = 0; i < 3; ++i)
       {
         ds_a[3 * p + i] = -s[3 * p + i] - v[i];
-        dz_a[3 * p + i] = dz[3 * p + i];
+        dz_a[3 * p + i] = d.z[3 * p + i];
       }
     }
-    const double alpha_a = std::min(1.0, step_length(s, ds_a, z, dz_a));
+    for (std::size_t i = 0; i < nc * K; ++i)
+    {
+      dsw_a[i] = -sw[i] - dw[i] * d.zwhat[i];
+      dzw_a[i] = d.zw[i];
+    }
+    const double alpha_a = std::min(1.0, step_length(ds_a, dz_a, dsw_a, dzw_a));
     double gap_a = 0;
     for (std::size_t i = 0; i < 3 * N; ++i)
       gap_a += (s[i] + alpha_a * ds_a[i]) * (z[i] + alpha_a * dz_a[i]);
+    for (std::size_t i = 0; i < nc * K; ++i)
+      gap_a += (sw[i] + alpha_a * dsw_a[i]) * (zw[i] + alpha_a * dzw_a[i]);
     gap_a = sum_over_ranks(comm, gap_a);
     const double sigma_c = std::pow(std::clamp(gap_a / gap, 0.0, 1.0), 3);
 
     // Corrector: r_c = sigma mu e - lambda o lambda - (W^-1 ds_a) o (W dz_a);
-    // bz = -r_g - W (lambda \ r_c), Delta s = W (lambda \ r_c - W Delta z).
+    // bz = -r_g - W (lambda \ r_c), ds = W (lambda \ r_c - zhat).
     std::vector<soc::Vec> lrc(N);
     for (std::size_t p = 0; p < N; ++p)
     {
       const soc::Vec a = W[p].times({ds_a[3 * p], ds_a[3 * p + 1], ds_a[3 * p + 2]}, true);
       const soc::Vec b = W[p].times({dz_a[3 * p], dz_a[3 * p + 1], dz_a[3 * p + 2]});
       const soc::Vec ab = soc::product(a, b), ll = soc::product(lam[p], lam[p]);
-      const soc::Vec rc{sigma_c * mu - ll[0] - ab[0], -ll[1] - ab[1], -ll[2] - ab[2]};
+      const soc::Vec rc{sigma_c * mu_c - ll[0] - ab[0], -ll[1] - ab[1], -ll[2] - ab[2]};
       lrc[p] = soc::inverse_product(lam[p], rc);
       const soc::Vec Wl = W[p].times(lrc[p]);
       for (int i = 0; i < 3; ++i)
         bz[3 * p + i] = -r_g[3 * p + i] - Wl[i];
     }
-    newton(bz);
+    std::vector<double> lrcw(nc * K);
+    for (std::size_t i = 0; i < nc * K; ++i)
+    {
+      const double rc = sigma_c * mu_c - lw[i] * lw[i] - dsw_a[i] * dzw_a[i];
+      lrcw[i] = rc / lw[i];
+      bzw[i] = -r_gw[i] - dw[i] * lrcw[i];
+    }
+    newton(bz, bzw);
     for (std::size_t p = 0; p < N; ++p)
     {
-      const soc::Vec v = W[p].times({lrc[p][0] - zhat[3 * p], lrc[p][1] - zhat[3 * p + 1],
-                                     lrc[p][2] - zhat[3 * p + 2]});
+      const soc::Vec v = W[p].times({lrc[p][0] - d.zhat[3 * p], lrc[p][1] - d.zhat[3 * p + 1],
+                                     lrc[p][2] - d.zhat[3 * p + 2]});
       for (int i = 0; i < 3; ++i)
         ds[3 * p + i] = v[i];
     }
-    const double alpha = std::min(1.0, 0.99 * step_length(s, ds, z, dz));
+    for (std::size_t i = 0; i < nc * K; ++i)
+      dsw[i] = dw[i] * (lrcw[i] - d.zwhat[i]);
+    const double alpha = std::min(1.0, 0.99 * step_length(ds, d.z, dsw, d.zw));
     for (std::size_t i = 0; i < 3 * N; ++i)
     {
-      sig[i] += alpha * dsig[i];
+      sig[i] += alpha * d.sig[i];
       s[i] += alpha * ds[i];
-      z[i] += alpha * dz[i];
+      z[i] += alpha * d.z[i];
     }
-    lambda += alpha * dlambda;
+    for (std::size_t i = 0; i < nv * K; ++i)
+      tw[i] += alpha * d.t[i];
+    for (std::size_t i = 0; i < nc * K; ++i)
+    {
+      sw[i] += alpha * dsw[i];
+      zw[i] += alpha * d.zw[i];
+    }
+    lambda += alpha * d.lambda;
     {
       auto ya = w.y.mutable_array();
       auto dd = w.dy.array();
@@ -675,6 +1025,14 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     }
     w.y.scatter_fwd();
     result.iterations = it + 1;
+  }
+  if (!result.optimal and best.score <= kBestIterateScore)
+  {
+    // Optimal to a gap of at most kBestIterateScore times the tolerance.
+    result.optimal = true;
+    result.lambda = best.lambda;
+    result.upper = best.upper;
+    result.message = fmt::format("the best iterate ({}, gap {:.1e})", best.iteration, best.gap);
   }
   if (!result.optimal and result.message.empty())
     result.message = fmt::format("not optimal after {} interior-point iterations",

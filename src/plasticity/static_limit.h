@@ -35,6 +35,7 @@
 #include <dolfinx/la/Vector.h>
 #include <dolfinx/la/petsc.h>
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -49,6 +50,9 @@ class PlasticProblem;
 struct DiscreteBody
 {
   std::shared_ptr<const dolfinx::fem::FunctionSpace> V;
+  /// The owned cells that hold material (the forms integrate exactly these):
+  /// their points are the cone program's.
+  std::vector<std::int32_t> cells;
   /// The supports: the dofs these conditions hold (their values are not used).
   BCs supports;
   /// int s . e4(v) dx with the stress coefficient `stress` (s = (sxx, syy,
@@ -63,6 +67,14 @@ struct DiscreteBody
   std::shared_ptr<dolfinx::fem::Function<T>> velocity;
   /// The load at lambda = 1, assembled on V (before the supports).
   std::vector<T> load;
+  /// Coulomb walls, whose tractions are unknowns of the cone program:
+  /// t_n <= 0 and |t_t| <= a_w - mu t_n at the three Gauss points of each
+  /// facet (local exterior facets of owned cells; the wall's rule of degree
+  /// 4 for P2, as the FE's Nitsche terms). mu = 0 without adhesion is the
+  /// frictionless unilateral wall (t_t = 0). Empty: no such walls.
+  std::vector<std::int32_t> wall_facets;
+  double wall_friction = 0;   // mu
+  double wall_adhesion = 0;   // a_w (Pa)
 };
 
 /// The linear solver of the interior point (for LinearSolver): MUMPS's
@@ -77,8 +89,10 @@ DiscreteBody plasticity_body(const PlasticProblem& problem, double unit_weight);
 
 struct ConeProgramSettings
 {
-  /// Relative primal and dual residuals at the optimum.
+  /// Relative primal residual, and dual residual (relative to the cost's
+  /// norm, 1), at the optimum.
   double tolerance = 1e-8;
+  double dual_tolerance = 1e-6;
   /// Relative gap at the optimum: lambda <= optimum <= lambda (1 + this),
   /// up to the residuals. (1e-9 reaches the same F to 5 digits on the
   /// slope in 1.2-1.5 times the iterations.)
@@ -110,8 +124,8 @@ struct StrengthReductionResult
 class StaticLimit
 {
 public:
-  /// `cohesion` and `phi` per local cell (owned first, as the mesh numbers
-  /// them; ghosts ignored), phi > 0 everywhere (the cone is then a proper
+  /// `cohesion` and `phi` per local cell (as the mesh numbers them; read
+  /// for the body's cells), phi > 0 there (the cone is then a proper
   /// one in the stresses; Tresca, phi = 0, leaves the mean stress free and is
   /// not supported). `stress_scale`: the stresses are solved for in this
   /// unit (e.g. rho g H), for the interior point's scaling.
@@ -140,8 +154,17 @@ private:
   double _S;
   LinearSolver& _solver;
   int _npts = 1;
-  std::int32_t _owned_cells = 0;
-  std::vector<double> _vinv, _weights;  // point-value inverse; w_p per owned point
+  std::int32_t _local_cells = 0;        // owned and ghost
+  std::vector<double> _vinv, _weights;  // point-value inverse; w_p per point of the body's cells
+  struct WallPoint
+  {
+    std::array<std::int32_t, 3> dofs;   // P2 block dofs along the facet: its ends, its middle
+    std::array<double, 3> N;            // their shape functions at the point
+    std::array<double, 2> n, t;         // outward normal, tangent
+    double w;                           // Gauss weight x facet length
+  };
+  std::vector<WallPoint> _wall;
+  int _wall_vars = 0, _wall_cones = 0;  // per wall point: (t_n[, t_t]); linear cones
   std::vector<std::int32_t> _support_dofs;  // owned and ghost dofs held
   std::shared_ptr<dolfinx::fem::Function<T>> _mechanism;
   std::unique_ptr<Workspace> _work;

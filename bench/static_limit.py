@@ -433,7 +433,8 @@ def run_hopper(hopper, case, out, extra):
     if p.returncode != 0:
         raise RuntimeError(f"hopper run {toml} failed: {p.stderr.strip()[-500:]}")
     s = json.loads((out / "summary.json").read_text())
-    return s["opening"]["collapse"]["bracket"], time.time() - start
+    collapse = s["opening"]["collapse"]
+    return collapse["bracket"], time.time() - start, collapse.get("static_limit", {})
 
 
 # The walls a comparison can have, and the TOML that sets them in the run.
@@ -455,7 +456,7 @@ def compare(hopper, case, runs, name, extra, walls, reuse=False):
         row = json.loads(kept.read_text())
         if row.get("lower_end") == LOWER_END:
             return row
-    bracket, fe_seconds = run_hopper(hopper, case, out, extra + WALLS[walls])
+    bracket, fe_seconds, driver = run_hopper(hopper, case, out, extra + WALLS[walls])
     problem = StaticLimit(out)
     print(f"{name}: {problem.describe()}", flush=True)
     start = time.time()
@@ -469,7 +470,16 @@ def compare(hopper, case, runs, name, extra, walls, reuse=False):
                                    <= F * (1 + LOWER_BOUND_SLACK))
                               if walls == "coulomb" else ""),
            "search_s": round(fe_seconds, 1), "static_s": round(time.time() - start, 1),
-           "cone_programs": len(history)}
+           "cone_programs": len(history),
+           # The driver's own static limit (src/plasticity/static_limit.h, C++,
+           # its own interior point on the FE's forms): the same program, so the
+           # same F (not computed for the bilateral slip wall).
+           "driver_static_F": round(driver["factor_of_safety"], 4)
+           if driver.get("computed") else "",
+           "driver_static_F_lower": round(driver["factor_of_safety_lower"], 4)
+           if driver.get("factor_of_safety_lower") is not None else "",
+           "driver_static_s": round(driver.get("seconds", math.nan), 2)
+           if driver.get("computed") else ""}
     print(row, flush=True)
     kept.write_text(json.dumps(row))
     return row
@@ -490,6 +500,9 @@ CHECK_CASE = ROOT / "tests" / "cases" / "chart_shallow.toml"
 # the slack at either end).
 LOWER_BOUND_SLACK = 1e-3
 MAX_SHORTFALL = 0.03
+# ... and this script's F and the driver's, each a secant to |lambda - 1| <
+# 1e-4 (F to ~3e-5), rounded to 4 digits:
+SAME_PROGRAM_TOLERANCE = 5e-4
 
 M1 = "[mesh]\nsize_bulk = 0.04\nsize_outlet = 0.01\nsize_transition = 0.01\n"
 FILLING = 'consolidation = "filling"\n'
@@ -522,6 +535,17 @@ def check(hopper, runs):
         elif r["below_static_percent"] > 100 * MAX_SHORTFALL:
             failures.append(f"{walls}: the search stops {r['below_static_percent']} % short of "
                             f"the static limit {r['static_F']} (allowed {100 * MAX_SHORTFALL} %)")
+        # Two implementations of one program: this script's (CVXOPT) and the
+        # driver's (C++). The bilateral slip wall is this script's alone.
+        pairs = [("static_F", "driver_static_F")]
+        if walls == "coulomb":
+            pairs.append(("static_F_lower", "driver_static_F_lower"))
+        for mine, theirs in pairs:
+            if walls == "slip":
+                continue
+            if r[theirs] == "" or abs(r[theirs] - r[mine]) > SAME_PROGRAM_TOLERANCE * r[mine]:
+                failures.append(f"{walls}: the driver's static limit {r[theirs]!r} is not this "
+                                f"script's {r[mine]} (to {SAME_PROGRAM_TOLERANCE})")
     for f in failures:
         print("FAIL", f)
     return 1 if failures else 0

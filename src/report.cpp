@@ -310,6 +310,19 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "(equilibrium at {:.3f}, none at {:.3f}; {} solves)\n",
                  a.stands ? "STANDS over the outlet" : "COLLAPSES", a.factor_of_safety(), a.F_lo,
                  a.F_hi, a.search.steps);
+    const StaticLimitCheck& sl = a.static_limit;
+    if (sl.computed and sl.bracket())
+      fmt::print("    the static limit of the same cells (a cone program: no load steps, no "
+                 "Newton) brackets F: [{:.3f}, {:.3f}], the wall's adhesion alone and its "
+                 "friction (the wall slips without dilating; {} cone programs, {:.1f} s)\n",
+                 sl.F_lower, sl.F, sl.programs, sl.seconds);
+    else if (sl.computed)
+      fmt::print("    the static limit of the same cells (a cone program: no load steps, no "
+                 "Newton): F = {:.3f}, the limit the search approaches from below ({} cone "
+                 "programs, {:.1f} s)\n",
+                 sl.F, sl.programs, sl.seconds);
+    else if (!sl.note.empty())
+      fmt::print("    the static limit: {}\n", sl.note);
     // The line above is the last round's; the ones before it collapsed.
     for (std::size_t k = 0; k < a.rounds_before.size(); ++k)
     {

@@ -515,7 +515,7 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     if (falls)
       history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
                          m.pattern, m.height, m.width_at_outlet, m.reaches_top, fallen_all,
-                         area_all, ""}); // (rest_placed: below)
+                         area_all, "", A.static_limit}); // (rest_placed: below)
     else
     {
       top = max_over_ranks(comm, top);
@@ -523,7 +523,7 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
       reaches_top = touches_boundary(model, fall, TOP);
       history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
                          "tearing", top, 2 * half_span, reaches_top, fallen_all, area_all,
-                         "held force"});
+                         "held force", A.static_limit});
     }
     std::vector<std::int32_t> rest;
     for (std::int32_t c : model.active_cells())
@@ -758,6 +758,17 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
   return {outcome, fmt::format("{}{} collapses ({}): {}{}", before, what, F, shape, after)};
 }
 
+nlohmann::json to_json(const StaticLimitCheck& r)
+{
+  return {{"computed", r.computed},
+          {"factor_of_safety", r.computed ? nlohmann::json(r.F) : nlohmann::json()},
+          {"factor_of_safety_lower", r.bracket() ? nlohmann::json(r.F_lower) : nlohmann::json()},
+          {"cone_programs", r.programs},
+          {"interior_point_iterations", r.iterations},
+          {"seconds", r.seconds},
+          {"note", r.note}};
+}
+
 nlohmann::json to_json(const CollapseAnalysis& a)
 {
   const CollapseVerdict v = collapse_verdict(a);
@@ -783,18 +794,7 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"below_range", a.below_range},
                       {"solves", a.search.steps},
                       {"gate_release_seconds", a.gate_release_seconds},
-                      {"static_limit",
-                       {{"computed", a.static_limit.computed},
-                        {"factor_of_safety", a.static_limit.computed
-                                                 ? nlohmann::json(a.static_limit.F)
-                                                 : nlohmann::json()},
-                        {"factor_of_safety_lower", a.static_limit.bracket()
-                                                       ? nlohmann::json(a.static_limit.F_lower)
-                                                       : nlohmann::json()},
-                        {"cone_programs", a.static_limit.programs},
-                        {"interior_point_iterations", a.static_limit.iterations},
-                        {"seconds", a.static_limit.seconds},
-                        {"note", a.static_limit.note}}},
+                      {"static_limit", to_json(a.static_limit)},
                       {"search_seconds", a.search.seconds},
                       {"confirmed", a.search.confirmed},
                       {"confirmed_by_converged_path", a.search.confirmed_by_path},
@@ -815,7 +815,8 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"reaches_top", r.reaches_top},
                       {"fallen_cells", r.fallen_cells},
                       {"fallen_area", r.fallen_area},
-                      {"rest_placed", r.rest_placed}});
+                      {"rest_placed", r.rest_placed},
+                      {"static_limit", to_json(r.static_limit)}});
   bool bound = false;
   const double F1 = first_round_factor(a, bound);
   j["first_round"] = {{"factor_of_safety", std::isfinite(F1) ? nlohmann::json(F1) : nlohmann::json()},

@@ -137,6 +137,7 @@ struct CollapseRound
   /// F_lo, the fallen cells' action held as a force that the next round
   /// releases, as after a tearing).
   std::string rest_placed;
+  StaticLimitCheck static_limit;    // of the round's powder
 };
 
 struct CollapseAnalysis
@@ -245,5 +246,6 @@ struct CollapseVerdict
 CollapseVerdict collapse_verdict(const CollapseAnalysis& a);
 
 nlohmann::json to_json(const CollapseAnalysis& a);
+nlohmann::json to_json(const StaticLimitCheck& r);
 
 } // namespace hopper

@@ -349,6 +349,11 @@ void print_report(MPI_Comm comm, const RunResult& r,
                                  : fmt::format(">= {:.3f}", rd.F_lo),
                  rd.pattern == "local" ? "dome" : "channel", 1e3 * rd.dome_height,
                  rd.fallen_cells, 100 * rd.fallen_area / std::max(a.filled_area, 1e-300));
+      if (rd.static_limit.computed)
+        fmt::print("      its static limit: {}\n",
+                   rd.static_limit.bracket()
+                       ? fmt::format("[{:.3f}, {:.3f}]", rd.static_limit.F_lower, rd.static_limit.F)
+                       : fmt::format("{:.3f}", rd.static_limit.F));
       if (!a.rest_continues and rd.rest_placed.starts_with("held force"))
         fmt::print("      the rest found no equilibrium with the gate closed; it went on from "
                    "this round's equilibrium, the fallen cells' force held and released\n");

@@ -194,6 +194,8 @@ Case read_case(const std::filesystem::path& file)
       = op.integer("newton_max_iterations", kCollapseNewtonCap, 5, 10000);
   c.opening.retry_stalled_steps = op.boolean("retry_stalled_steps", false);
   c.opening.static_limit = op.boolean("static_limit", true);
+  c.opening.search_by_static_limit
+      = op.choice("search", "newton", {"newton", "static_limit"}) == "static_limit";
   c.opening.unloading_factor = op.number("unloading_factor", 1.0, Range{1.0, 1e3, false, false});
   c.opening.clip_tension = op.boolean("clip_tension", false);
   // Decided below, with the formulation: "principal" is the default (and

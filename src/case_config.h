@@ -174,6 +174,8 @@ struct OpeningSettings
   bool retry_stalled_steps = false;
   /// The discrete static limit beside the search (CollapseSettings::static_limit).
   bool static_limit = true;
+  /// F and the mechanism from the static limit alone (CollapseSettings).
+  bool search_by_static_limit = false;
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

@@ -213,6 +213,8 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose)
       r.iterations += F.iterations;
       if (!F.converged)
         throw std::runtime_error("the secant for lambda(F) = 1 did not converge");
+      if (friction)
+        r.mechanism = limit.mechanism();
       return F.F;
     };
     r.F = solve(true);
@@ -269,8 +271,30 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   };
   model.set_gate_support(1.0);
   body.commit();
-  if (settings.static_limit)
+  if (settings.static_limit or settings.search_by_static_limit)
     A.static_limit = static_limit_check(model, verbose);
+  const StaticLimitCheck& sl = A.static_limit;
+  if (settings.search_by_static_limit and sl.computed
+      and (!sl.bracket() or sl.F < 1.0 or sl.F_lower > 1.0))
+  {
+    // The discrete limit decides: F itself where the program is the FE's
+    // (fixed walls, associated slip), else the verdict from the bracket.
+    A.by_static_limit = true;
+    A.F_lo = sl.bracket() ? sl.F_lower : sl.F;
+    A.F_hi = sl.F;
+    A.search.lo = A.F_lo;
+    A.search.hi = A.F_hi;
+    A.search.confirmed = true;
+    A.stands = A.F_lo >= 1.0;
+    A.mechanism_field = std::make_shared<dolfinx::fem::Function<T>>(
+        model.displacement()->function_space());
+    A.mechanism_field->name = "collapse_mechanism";
+    std::copy(sl.mechanism->x()->array().begin(), sl.mechanism->x()->array().end(),
+              A.mechanism_field->x()->mutable_array().begin());
+    A.mechanism = describe_mechanism(model, CellGraph(model), *A.mechanism_field, g,
+                                     settings.mass_flow_wall_fraction);
+    return A;
+  }
   // A failed release step is a mechanism by the search's own criterion
   // (limit_analysis.h), with the released fraction of the gate force as the
   // load parameter.
@@ -725,9 +749,13 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
             : std::string();
   if (a.determined() and !a.below_range and a.stands)
     return {stands_outcome,
-            fmt::format("{}{} stands with the gate open: factor of safety F = {:.3f} >= 1.{}{} "
+            fmt::format("{}{} stands with the gate open: factor of safety F {} >= 1.{}{} "
                         "With its strength divided by F it would fail so: {}",
-                        before, what, a.factor_of_safety(), margin, tearing_text(a), shape)};
+                        before, what,
+                        a.by_static_limit and a.F_lo < a.F_hi
+                            ? fmt::format("in [{:.3f}, {:.3f}] (the static limit)", a.F_lo, a.F_hi)
+                            : fmt::format("= {:.3f}", a.factor_of_safety()),
+                        margin, tearing_text(a), shape)};
   if (a.stands)
     return {stands_outcome,
             fmt::format("{}{} stands with the gate open: it is in equilibrium with its "
@@ -745,6 +773,8 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
             fmt::format("equilibrium up to F = {:.3f}; beyond it Newton failed without a "
                         "mechanism, so F is not determined", a.F_lo)};
   const std::string F = a.below_range ? fmt::format("F < {:.2f}", a.F_hi)
+                        : a.by_static_limit and a.F_lo < a.F_hi
+                            ? fmt::format("F in [{:.3f}, {:.3f}] < 1 by the static limit", a.F_lo, a.F_hi)
                         : a.determined() ? fmt::format("F = {:.3f} < 1", a.factor_of_safety())
                                          : std::string("a mechanism when the gate is released");
   const std::string outcome = m.pattern == "mass flow" or m.pattern == "funnel flow"
@@ -793,6 +823,8 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"bracket", {a.F_lo, a.F_hi}},
                       {"below_range", a.below_range},
                       {"solves", a.search.steps},
+                      {"search", a.by_static_limit ? "static limit (no load steps, no Newton)"
+                                                   : "Newton, load steps in F"},
                       {"gate_release_seconds", a.gate_release_seconds},
                       {"static_limit", to_json(a.static_limit)},
                       {"search_seconds", a.search.seconds},

@@ -89,6 +89,10 @@ struct CollapseSettings
   /// The discrete static limit beside the search ([opening] static_limit):
   /// the cone program of the same cells (src/plasticity/static_limit.h).
   bool static_limit = true;
+  /// F and the mechanism from the static limit alone, with no load steps
+  /// ([opening] search = "static_limit"): where its bracket (a non-dilating
+  /// Coulomb wall's) holds F = 1, the Newton search decides instead.
+  bool search_by_static_limit = false;
   plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
 };
 
@@ -108,6 +112,9 @@ struct StaticLimitCheck
   int programs = 0, iterations = 0;
   double seconds = 0;
   std::string note;        // why it was not computed, or what it does not cover
+  /// The collapse velocity of the program with the wall's friction (its
+  /// dual at lambda = 1): the mechanism of the discrete limit.
+  std::shared_ptr<dolfinx::fem::Function<T>> mechanism;
 };
 
 /// A cell tears when at least this fraction of its points is on the
@@ -153,6 +160,9 @@ struct CollapseAnalysis
   /// tangent (a piece without stiffness), none a mechanism by the criterion.
   bool release_singular = false;
   plasticity::CollapseResult search;
+  /// F and the mechanism are the static limit's (CollapseSettings::
+  /// search_by_static_limit): no gate release and no Newton search ran.
+  bool by_static_limit = false;
   bool associated = true;          // the flow rule it used
   double apex_rounding = 0;        // the rounding it used (0: sharp)
   /// Newton's cap per step and the retry of stalled steps it used: F is a

@@ -305,6 +305,15 @@ void print_report(MPI_Comm comm, const RunResult& r,
     else if (a.below_range)
       fmt::print("  opening (collapse analysis): no plastic equilibrium with the gate open even "
                  "at {}x the strength: F < {:.2f}\n", 1 / a.F_hi, a.F_hi);
+    else if (a.by_static_limit and a.F_lo < a.F_hi)
+      fmt::print("  opening (collapse analysis): {}; factor of safety F in [{:.3f}, {:.3f}] "
+                 "by the static limit (no load steps, no Newton; the wall slips without "
+                 "dilating)\n",
+                 a.stands ? "STANDS over the outlet" : "COLLAPSES", a.F_lo, a.F_hi);
+    else if (a.by_static_limit)
+      fmt::print("  opening (collapse analysis): {}; factor of safety F = {:.3f} by the static "
+                 "limit (no load steps, no Newton)\n",
+                 a.stands ? "STANDS over the outlet" : "COLLAPSES", a.F_lo);
     else
       fmt::print("  opening (collapse analysis): {}; factor of safety F = {:.3f} "
                  "(equilibrium at {:.3f}, none at {:.3f}; {} solves)\n",

@@ -177,6 +177,45 @@ TEST(Arching, WideOutletCollapsesInALocalMechanismOverTheOutlet)
   EXPECT_NE(v.outcome, "undetermined");
 }
 
+// The static limit (src/plasticity/static_limit.h) beside the search, and
+// in place of it ([opening] search = "static_limit"): with the case's
+// non-dilating Coulomb walls the search's F lies inside the static bracket
+// [adhesion alone, friction]; where the bracket leaves out F = 1 the static
+// limit alone decides the verdict, the same as the search's, and its
+// mechanism (the program's dual) is the same kind: a dome over the outlet
+// at 0.25 m, nothing moving the whole content; at 0.08 m it stands.
+TEST(Arching, TheStaticLimitBracketsTheSearchAndDecidesTheSameVerdict)
+{
+  for (double B : {0.25, 0.08})
+  {
+    const Opened newton = open_at(shallow_bin(250.0), B);
+    const StaticLimitCheck& sl = newton.collapse.static_limit;
+    ASSERT_TRUE(sl.computed) << sl.note;
+    ASSERT_TRUE(sl.bracket());
+    std::cout << "B = " << B << ": search [" << newton.collapse.F_lo << ", "
+              << newton.collapse.F_hi << "], static limit [" << sl.F_lower << ", " << sl.F
+              << "] (" << sl.programs << " cone programs, " << sl.seconds << " s)\n";
+    EXPECT_GE(newton.collapse.F_lo, sl.F_lower * (1 - 1e-3));
+    EXPECT_LE(newton.collapse.F_lo, sl.F * (1 + 1e-3));
+
+    CollapseSettings by_limit;
+    by_limit.search_by_static_limit = true;
+    const Opened fast = open_at(shallow_bin(250.0), B, by_limit);
+    ASSERT_TRUE(fast.collapse.by_static_limit);
+    EXPECT_NEAR(fast.collapse.F_hi, sl.F, 1e-6 * sl.F);
+    EXPECT_NEAR(fast.collapse.F_lo, sl.F_lower, 1e-6 * sl.F);
+    EXPECT_EQ(fast.collapse.stands, newton.collapse.stands);
+    EXPECT_EQ(collapse_verdict(fast.collapse).outcome, collapse_verdict(newton.collapse).outcome);
+    if (!fast.collapse.stands)
+    {
+      ASSERT_TRUE(fast.collapse.mechanism.found);
+      EXPECT_EQ(fast.collapse.mechanism.pattern, newton.collapse.mechanism.pattern);
+      EXPECT_GT(fast.collapse.mechanism.height, 0.5 * newton.collapse.mechanism.height);
+      EXPECT_LT(fast.collapse.mechanism.height, 2.0 * newton.collapse.mechanism.height);
+    }
+  }
+}
+
 TEST(Arching, WithTheApexRoundedFDoesNotDependOnNewtonsCap)
 {
   // The sharp surface's apex is a vertex without stiffness; Newton near the

@@ -172,6 +172,11 @@ public:
     rhs_petsc = dl::la::petsc::create_vector_wrap(rhs);
     sol_petsc = dl::la::petsc::create_vector_wrap(sol);
     dl::la::SparsityPattern pattern = df::create_sparsity_pattern(*b.stiffness);
+    // The dofs no cell of the body reaches (fallen, not yet filled) are
+    // supports with a unit diagonal.
+    std::vector<std::int32_t> rows(b.V->dofmap()->index_map->size_local());
+    std::iota(rows.begin(), rows.end(), 0);
+    pattern.insert_diagonal(rows);
     pattern.assemble();
     M = std::make_unique<dl::la::petsc::Matrix>(
         dl::la::petsc::create_matrix(b.V->mesh()->comm(), pattern, "aij"), false);
@@ -1002,7 +1007,7 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     }
     for (std::size_t i = 0; i < nc * K; ++i)
       dsw[i] = dw[i] * (lrcw[i] - d.zwhat[i]);
-    const double alpha = std::min(1.0, 0.99 * step_length(ds, d.z, dsw, d.zw));
+    const double alpha = std::min(1.0, settings.step_fraction * step_length(ds, d.z, dsw, d.zw));
     for (std::size_t i = 0; i < 3 * N; ++i)
     {
       sig[i] += alpha * d.sig[i];
@@ -1055,11 +1060,25 @@ StrengthReductionResult StaticLimit::factor_of_safety(double tol,
 {
   StrengthReductionResult r;
   const auto start = std::chrono::steady_clock::now();
-  auto lambda_at = [&](double F)
+  // A program whose end game fails is solved again on a more central path
+  // (shorter steps), and then, as the secant needs lambda near the F it
+  // asks for, not at it, 1 % further on.
+  auto lambda_at = [&](double& F)
   {
-    const ConeProgramResult c = load_factor(F, settings);
-    ++r.programs;
-    r.iterations += c.iterations;
+    ConeProgramSettings central = settings;
+    central.step_fraction = std::min(settings.step_fraction, 0.9);
+    central.max_iterations = 2 * settings.max_iterations;
+    ConeProgramResult c;
+    for (int attempt = 0; attempt < 3; ++attempt)
+    {
+      if (attempt == 2)
+        F *= 1.01;
+      c = load_factor(F, attempt == 0 ? settings : central);
+      ++r.programs;
+      r.iterations += c.iterations;
+      if (c.optimal)
+        break;
+    }
     if (!c.optimal)
       throw std::runtime_error(fmt::format("the static limit at F = {:.5f}: {}", F, c.message));
     r.history.emplace_back(F, c.lambda);

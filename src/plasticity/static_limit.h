@@ -98,6 +98,8 @@ struct ConeProgramSettings
   /// slope in 1.2-1.5 times the iterations.)
   double gap_tolerance = 1e-6;
   int max_iterations = 100;
+  /// Each step goes this fraction of the way to the cones' boundary.
+  double step_fraction = 0.99;
   bool verbose = false;    // one line per iteration on stdout (rank 0)
 };
 

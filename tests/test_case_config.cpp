@@ -180,6 +180,23 @@ TEST(CaseConfig, CollapseNewtonCapIsReadAndBounded)
   EXPECT_THAT(e, HasSubstr("newton_max_iterations"));
 }
 
+// The static limit beside the search (on by default) and in its place
+// (off by default), and an unknown search refused.
+TEST(CaseConfig, StaticLimitKeysAreReadAndAnUnknownSearchIsRefused)
+{
+  const Case c = read_case(edited_case("static", "max_steps = 500",
+                                       "max_steps = 500\nstatic_limit = false\n"
+                                       "search = \"static_limit\""));
+  EXPECT_FALSE(c.opening.static_limit);
+  EXPECT_TRUE(c.opening.search_by_static_limit);
+  const Case shipped = read_case(test::source("cases/case1_collapse.toml"));
+  EXPECT_TRUE(shipped.opening.static_limit);
+  EXPECT_FALSE(shipped.opening.search_by_static_limit);
+  EXPECT_THAT(error_of(edited_case("search", "max_steps = 500",
+                                   "max_steps = 500\nsearch = \"bisection\"")),
+              HasSubstr("search"));
+}
+
 TEST(CaseConfig, ApexRoundingIsReadWhereItAppliesAndRefusedElsewhere)
 {
   // It rounds the yield surface of the collapse analysis with associated

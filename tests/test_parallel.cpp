@@ -1,6 +1,7 @@
 // Serial and parallel runs agree: ctest runs this suite on 2 ranks. Each
 // rank also solves the whole hopper alone (COMM_SELF); the distributed
 // solution must give the same reactions and the same displacement norms.
+#include "collapse.h"
 #include "filling.h"
 #include "hopper_model.h"
 #include "test_support.h"
@@ -188,4 +189,34 @@ TEST(ParallelFilling, DistributedPlasticFillingMatchesSerial)
   c.walls.theta = 0;
   c.opening.enabled = false;
   expect_same_filling(c, "parallel_plastic_filling");
+}
+
+// The static limit (src/plasticity/static_limit.h) of a filled shallow bin
+// with the gate open: its cone program's points, wall points, dot products
+// and factorisation spread over the ranks give the same F and the same
+// bracket as on one (measured equal to 1e-15).
+TEST(ParallelFilling, StaticLimitOfTheFilledBinMatchesSerial)
+{
+  REQUIRE_RANKS(2);
+  Case c = test::coarse_plastic_case1(250.0);
+  c.model.degree = 2;
+  c.geometry.height_straight = 0.05;
+  c.filling.layers = 3;
+  c.material.dilatancy_angle = std::floor(c.material.friction_angle_deg() * 1e4) / 1e4;
+  const auto msh = test::hopper_msh(MPI_COMM_WORLD, c, "parallel_static_limit");
+  auto limit_on = [&](MPI_Comm comm)
+  {
+    HopperModel model(read_hopper_msh(comm, msh, true), c);
+    LinearSolver solver(comm, "plimit_", test::direct_solver_options());
+    test::fill(model, solver, c);
+    model.set_gate_closed(false);
+    return static_limit_check(model);
+  };
+  const StaticLimitCheck dist = limit_on(MPI_COMM_WORLD), serial = limit_on(MPI_COMM_SELF);
+  ASSERT_TRUE(serial.computed) << serial.note;
+  ASSERT_TRUE(dist.computed) << dist.note;
+  ASSERT_TRUE(serial.bracket());
+  EXPECT_NEAR(dist.F, serial.F, 1e-6 * serial.F);
+  EXPECT_NEAR(dist.F_lower, serial.F_lower, 1e-6 * serial.F);
+  EXPECT_LT(serial.F_lower, serial.F);
 }

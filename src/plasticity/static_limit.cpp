@@ -35,7 +35,7 @@ constexpr double kRefinedResidual = 1e-14;
 /// it is within this factor of every tolerance.
 constexpr double kBestIterateScore = 10;
 /// Refinement steps of each Newton direction on the full (unreduced) system.
-constexpr int kKktRefinements = 2;
+constexpr int kKktRefinements = 1;
 
 double sum_over_ranks(MPI_Comm comm, double x)
 {
@@ -106,7 +106,7 @@ void mark_modified(Vec v)
 
 std::vector<std::pair<std::string, std::string>> static_limit_solver_options()
 {
-  return {{"ksp_type", "preonly"}, {"pc_type", "lu"}, {"pc_factor_mat_solver_type", "mumps"},
+  return {{"ksp_type", "preonly"}, {"pc_type", "cholesky"}, {"pc_factor_mat_solver_type", "mumps"},
           {"mat_mumps_icntl_24", "0"}};
 }
 

@@ -368,7 +368,6 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
 
   // --- the operators ---------------------------------------------------------
   // A_sigma' v at the points: w_p e(v) (exx, eyy, gamma_xy): strain() gives e(v).
-  std::vector<double> table;
   auto strain = [&](const dl::la::Vector<T>& v, std::vector<double>& e)
   {
     std::copy(v.array().begin(), v.array().end(), _body.velocity->x()->mutable_array().begin());

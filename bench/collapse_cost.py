@@ -1,0 +1,114 @@
+#!/usr/bin/env python3
+"""Case 1's first round as a collapse analysis, end to end (fill, open, F):
+run time by phase and the answer, for the two ways F is found: the Newton
+search (load steps in F, `[opening] search = "newton"`, the default) and the
+discrete static limit alone (`search = "static_limit"`, a cone program
+solved by the driver's interior point, src/plasticity/static_limit.h).
+
+The Newton search reports F to its bracket (0.5 %); the static limit the
+discrete limit itself where the walls make it the FE's problem, and for the
+case's non-dilating Coulomb wall the bracket [adhesion alone, friction]
+that holds the limit (docs/numerics.md, "The static limit in the driver").
+One core, one run at a time, the ratio against the Newton search on the
+same mesh.
+
+    /usr/bin/python3 bench/collapse_cost.py [--hopper build/hopper] [--meshes M1 M2]
+        [--runs DIR]
+
+Writes bench/results/collapse_cost.{md,csv}.
+"""
+import argparse
+import csv
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "bench" / "results"
+CASE = ROOT / "cases" / "case1_collapse.toml"
+MESHES = {"M1": (0.04, 0.01), "M2": (0.02, 0.005), "M3": (0.01, 0.0025)}
+SEARCHES = ["newton", "static_limit"]
+
+
+def run(hopper, runs, mesh, search):
+    bulk, fine = MESHES[mesh]
+    out = runs / f"{mesh}_{search}"
+    toml = runs / f"{mesh}_{search}.toml"
+    toml.write_text(f'base = "{CASE}"\n[opening]\nmax_rounds = 1\nsearch = "{search}"\n'
+                    f"[mesh]\nsize_bulk = {bulk}\nsize_outlet = {fine}\n"
+                    f"size_transition = {fine}\n[output]\nplots = false\n")
+    start = time.time()
+    p = subprocess.run([hopper, "run", str(toml), "--out", str(out)], capture_output=True,
+                       text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    wall = time.time() - start
+    if p.returncode != 0:
+        raise SystemExit(f"collapse_cost.py: {toml}: hopper failed: {p.stderr.strip()[-400:]}")
+    s = json.loads((out / "summary.json").read_text())
+    c = s["opening"]["collapse"]
+    sl = c["static_limit"]
+    static_s = sl["seconds"] if sl["computed"] else 0.0
+    collapse_s = c["gate_release_seconds"] + c["search_seconds"] + static_s
+    return {"mesh": mesh, "search": search, "dofs": s["mesh"].get("dofs", ""),
+            "seconds": round(wall, 1),
+            "fill_s": round(s["seconds"] - collapse_s, 1),
+            "gate_release_s": round(c["gate_release_seconds"], 1),
+            "search_s": round(c["search_seconds"], 1), "static_limit_s": round(static_s, 1),
+            "newton_solves": c["solves"] if search == "newton" else 0,
+            "cone_programs": sl["cone_programs"],
+            "interior_point_iterations": sl["interior_point_iterations"],
+            "F_lo": round(c["bracket"][0], 4), "F_hi": round(c["bracket"][1], 4),
+            "static_F_lower": round(sl["factor_of_safety_lower"], 4)
+            if sl.get("factor_of_safety_lower") is not None else "",
+            "static_F": round(sl["factor_of_safety"], 4) if sl["computed"] else "",
+            "verdict": s["verdict"]["outcome"],
+            "dome_mm": round(1e3 * c["mechanism"].get("height", float("nan")), 0)}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--hopper", default=str(ROOT / "build" / "hopper"))
+    ap.add_argument("--meshes", nargs="+", default=["M1", "M2"], choices=list(MESHES))
+    ap.add_argument("--runs", default=str(ROOT / "bench" / "runs" / "collapse_cost"))
+    args = ap.parse_args()
+    runs = Path(args.runs)
+    runs.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for mesh in args.meshes:
+        for search in SEARCHES:
+            r = run(args.hopper, runs, mesh, search)
+            print(r, flush=True)
+            rows.append(r)
+    for r in rows:
+        base = next(b for b in rows if b["mesh"] == r["mesh"] and b["search"] == "newton")
+        r["x_newton"] = round(r["seconds"] / base["seconds"], 2)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    with open(RESULTS / "collapse_cost.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    lines = ["# Case 1's first round end to end: Newton search against the static limit",
+             "", "`/usr/bin/python3 bench/collapse_cost.py` (one core, one run at a time; "
+             "cases/case1_collapse.toml with `max_rounds = 1`). F: the search's bracket, "
+             "or the static limit's (the non-dilating wall's limit lies in [adhesion alone, "
+             "friction]). Fill: the run's time outside the opening.", "",
+             "| mesh | search | run s | x Newton | fill s | gate release s | Newton search s | "
+             "static limit s | Newton solves | cone programs (IP iterations) | F | "
+             "static bracket | verdict | dome mm |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        F = (f"[{r['F_lo']:.4f}, {r['F_hi']:.4f}]")
+        bracket = (f"[{r['static_F_lower']}, {r['static_F']}]" if r["static_F_lower"] != ""
+                   else str(r["static_F"]))
+        lines.append(f"| {r['mesh']} | {r['search']} | {r['seconds']} | {r['x_newton']} | "
+                     f"{r['fill_s']} | {r['gate_release_s']} | {r['search_s']} | "
+                     f"{r['static_limit_s']} | {r['newton_solves']} | {r['cone_programs']} "
+                     f"({r['interior_point_iterations']}) | {F} | {bracket} | {r['verdict']} | "
+                     f"{r['dome_mm']:.0f} |")
+    (RESULTS / "collapse_cost.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

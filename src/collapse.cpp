@@ -261,7 +261,6 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   // twice, or steps below min_release_step), the filled state is restored
   // and the release tried at smaller F (the powder made stronger), down to
   // F_min, so that F < 1 is bracketed too.
-  const auto t0 = std::chrono::steady_clock::now();
   const plasticity::MaterialPoints::Committed filled = model.points().committed();
   auto restore_filled = [&]
   {
@@ -273,6 +272,7 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   body.commit();
   if (settings.static_limit or settings.search_by_static_limit)
     A.static_limit = static_limit_check(model, verbose);
+  const auto t0 = std::chrono::steady_clock::now(); // the gate release's time, without it
   const StaticLimitCheck& sl = A.static_limit;
   if (settings.search_by_static_limit and sl.computed
       and (!sl.bracket() or sl.F < 1.0 or sl.F_lower > 1.0))

@@ -32,10 +32,12 @@ namespace
 /// inexact direction is corrected by the next iterate's residuals.)
 constexpr double kRefinedResidual = 1e-14;
 /// Where the end game loses the residuals, the best iterate is accepted if
-/// it is within this factor of every tolerance.
-constexpr double kBestIterateScore = 10;
+/// it is within this factor of every tolerance: lambda then to a gap of
+/// 1e-4, the secant's own tolerance on lambda (seen in the later rounds of
+/// case 1 on M2, where the dual residual grows from 1e-6 at a gap of 3e-5).
+constexpr double kBestIterateScore = 100;
 /// Refinement steps of each Newton direction on the full (unreduced) system.
-constexpr int kKktRefinements = 1;
+constexpr int kKktRefinements = 2;
 
 double sum_over_ranks(MPI_Comm comm, double x)
 {

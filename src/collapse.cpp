@@ -188,7 +188,8 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose)
   StaticLimitCheck r;
   if (model.tension_cutoff() < 1)
   {
-    r.note = "not computed: its cone has the tension cut-off at the apex only";
+    r.note = "not computed: the tension cut-off lies below the apex ([material] "
+             "tension_cutoff < 1), and the cone program's cone has it at the apex only";
     return r;
   }
   const auto t0 = std::chrono::steady_clock::now();
@@ -272,6 +273,9 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   body.commit();
   if (settings.static_limit or settings.search_by_static_limit)
     A.static_limit = static_limit_check(model, verbose);
+  if (!settings.associated and A.static_limit.computed)
+    A.static_limit.note = "the search's flow rule is the material's (psi < phi): the static "
+                          "limit is the associated problem's, an upper bound of the search's";
   const auto t0 = std::chrono::steady_clock::now(); // the gate release's time, without it
   const StaticLimitCheck& sl = A.static_limit;
   if (settings.search_by_static_limit and sl.computed

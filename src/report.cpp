@@ -330,7 +330,7 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "Newton): F = {:.3f}, the limit the search approaches from below ({} cone "
                  "programs, {:.1f} s)\n",
                  sl.F, sl.programs, sl.seconds);
-    else if (!sl.note.empty())
+    if (!sl.note.empty())
       fmt::print("    the static limit: {}\n", sl.note);
     // The line above is the last round's; the ones before it collapsed.
     for (std::size_t k = 0; k < a.rounds_before.size(); ++k)

@@ -111,7 +111,9 @@ struct ConeProgramResult
   bool optimal = false;
   int iterations = 0;
   double seconds = 0;
-  std::string message;     // why it stopped, when not optimal
+  /// Why it stopped when not optimal, or "the best iterate (k, gap g)"
+  /// where the end game lost the residuals and an earlier iterate was kept.
+  std::string message;
 };
 
 struct StrengthReductionResult
@@ -131,7 +133,8 @@ public:
   /// for the body's cells), phi > 0 there (the cone is then a proper
   /// one in the stresses; Tresca, phi = 0, leaves the mean stress free and is
   /// not supported). `stress_scale`: the stresses are solved for in this
-  /// unit (e.g. rho g H), for the interior point's scaling.
+  /// unit, for the interior point's scaling; 0: the body's mean unit weight
+  /// times its height (rho g H).
   StaticLimit(DiscreteBody body, std::vector<double> cohesion, std::vector<double> phi,
               double stress_scale, LinearSolver& solver);
   ~StaticLimit();

@@ -1,4 +1,5 @@
 #include "collapse.h"
+#include "mpi_reductions.h"
 #include "plasticity/static_limit.h"
 
 #include "cascade.h"
@@ -16,13 +17,6 @@ namespace hopper
 {
 namespace
 {
-double max_over_ranks(MPI_Comm comm, double x)
-{
-  double y = 0;
-  MPI_Allreduce(&x, &y, 1, MPI_DOUBLE, MPI_MAX, comm);
-  return y;
-}
-
 /// Whether any of the local `cells` (of any rank) has a facet tagged `tag`.
 bool touches_boundary(const HopperModel& model, std::span<const std::int32_t> cells, int tag)
 {

@@ -1,4 +1,5 @@
 #include "hopper_model.h"
+#include "mpi_reductions.h"
 #include "plasticity/static_limit.h"
 #include "equilibrium.h"
 #include "plastic_equilibrium.h"
@@ -87,12 +88,6 @@ DegreeForms plastic_forms_of_degree(int k)
           "u_p2"};
 }
 
-double sum_over_ranks(MPI_Comm comm, double x)
-{
-  double y = 0;
-  MPI_Allreduce(&x, &y, 1, MPI_DOUBLE, MPI_SUM, comm);
-  return y;
-}
 } // namespace
 
 std::array<double, 2> Reactions::total() const

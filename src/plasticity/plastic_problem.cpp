@@ -1,4 +1,5 @@
 #include "plasticity/plastic_problem.h"
+#include "mpi_reductions.h"
 #include "errors.h"
 #include "plasticity.h"
 
@@ -27,20 +28,6 @@ void mark_modified(Vec v)
   PetscScalar* a;
   VecGetArray(v, &a);
   VecRestoreArray(v, &a);
-}
-
-double sum_over_ranks(MPI_Comm comm, double x)
-{
-  double y = 0;
-  MPI_Allreduce(&x, &y, 1, MPI_DOUBLE, MPI_SUM, comm);
-  return y;
-}
-
-double max_over_ranks(MPI_Comm comm, double x)
-{
-  double y = 0;
-  MPI_Allreduce(&x, &y, 1, MPI_DOUBLE, MPI_MAX, comm);
-  return y;
 }
 
 std::unique_ptr<dl::la::petsc::Matrix> create_matrix(const df::Form<T>& a)

@@ -1,4 +1,5 @@
 #include "plasticity/static_limit.h"
+#include "mpi_reductions.h"
 #include "errors.h"
 #include "plasticity.h"
 #include "plasticity/material_points.h"
@@ -38,20 +39,6 @@ constexpr double kRefinedResidual = 1e-14;
 constexpr double kBestIterateScore = 100;
 /// Refinement steps of each Newton direction on the full (unreduced) system.
 constexpr int kKktRefinements = 2;
-
-double sum_over_ranks(MPI_Comm comm, double x)
-{
-  double y = 0;
-  MPI_Allreduce(&x, &y, 1, MPI_DOUBLE, MPI_SUM, comm);
-  return y;
-}
-
-double min_over_ranks(MPI_Comm comm, double x)
-{
-  double y = 0;
-  MPI_Allreduce(&x, &y, 1, MPI_DOUBLE, MPI_MIN, comm);
-  return y;
-}
 
 /// Row-major 2D view for Expression::eval.
 struct Table

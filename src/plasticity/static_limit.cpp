@@ -423,6 +423,11 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
   // near the optimum is far above eps ||b||.
   KSP ksp = _solver.ksp();
   double worst_backward_error = 0;
+  PetscReal M_norm = 0;  // of this iteration's M (set where it is assembled)
+  // The supports' dofs as a mask (the walls' blocks leave their rows out).
+  std::vector<char> held(w.f.array().size(), 0);
+  for (std::int32_t d : _support_dofs)
+    held[d] = 1;
   auto solve_M = [&](const dl::la::Vector<T>& b, dl::la::Vector<T>& x)
   {
     dl::common::Timer t("hopper: static limit linear solves");
@@ -435,8 +440,7 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     VecDuplicate(w.rhs_petsc, &r);
     VecDuplicate(w.rhs_petsc, &dx);
     VecCopy(w.rhs_petsc, r);
-    PetscReal r_norm = b_norm, M_norm = 0, x_norm = 0;
-    MatNorm(w.M->mat(), NORM_INFINITY, &M_norm);
+    PetscReal r_norm = b_norm, x_norm = 0;
     for (int k = 0; k < 4; ++k)
     {
       if (KSPSolve(ksp, r, dx) != 0)
@@ -672,9 +676,6 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       // The walls: sum w^2 N' E H^-1 E' N, E = [n t] (its first nv columns).
       if (K > 0)
       {
-        std::vector<char> held(w.f.array().size(), 0);
-        for (std::int32_t d : _support_dofs)
-          held[d] = 1;
         auto add = dl::la::petsc::Matrix::set_fn(A, ADD_VALUES);
         std::vector<std::int32_t> rows(6);
         std::vector<T> block(36);
@@ -712,6 +713,7 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY);
     }
     KSPSetOperators(ksp, w.M->mat(), w.M->mat());
+    MatNorm(w.M->mat(), NORM_INFINITY, &M_norm);
     solve_M(w.f, w.Mf);
     const double fMf = dl::la::inner_product(w.f, w.Mf);
 

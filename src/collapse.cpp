@@ -200,10 +200,10 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose)
     LinearSolver solver(mesh->comm(), "hopper_limit_", plasticity::static_limit_solver_options());
     plasticity::ConeProgramSettings cp;
     cp.verbose = verbose;
-    auto solve = [&](bool friction)
+    auto solve = [&](bool friction, double F_start)
     {
       plasticity::StaticLimit limit(model.limit_body(friction), cohesion, phi, 0.0, solver);
-      const plasticity::StrengthReductionResult F = limit.factor_of_safety(1e-4, cp);
+      const plasticity::StrengthReductionResult F = limit.factor_of_safety(1e-4, cp, F_start);
       r.programs += F.programs;
       r.iterations += F.iterations;
       if (!F.converged)
@@ -212,9 +212,10 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose)
         r.mechanism = limit.mechanism();
       return F.F;
     };
-    r.F = solve(true);
+    r.F = solve(true, 1.0);
+    // The wall's adhesion alone: the lower end, from the upper one.
     if (model.coulomb_walls() and !model.associated_wall_slip())
-      r.F_lower = solve(false);
+      r.F_lower = solve(false, r.F);
     r.computed = true;
   }
   catch (const std::exception& e)

@@ -37,8 +37,22 @@ constexpr double kRefinedResidual = 1e-14;
 /// 1e-4, the secant's own tolerance on lambda (seen in the later rounds of
 /// case 1 on M2, where the dual residual grows from 1e-6 at a gap of 3e-5).
 constexpr double kBestIterateScore = 100;
-/// Refinement steps of each Newton direction on the full (unreduced) system.
+/// Refinement steps of the corrector's direction on the full (unreduced)
+/// system, at most; none while the reduced solve already satisfies the full
+/// system to kKktExact of its right-hand side (relative 1e-15 in the first
+/// two thirds of a program, growing to 1e-3 in its last iterations: case 1,
+/// M2). The predictor's direction is not refined: it sets only the step to
+/// the cones' boundary and the centring (the same iterates and lambda to 6
+/// digits on case 1, M2, with 2135 against 1038 solves).
 constexpr int kKktRefinements = 2;
+constexpr double kKktExact = 1e-13;
+/// A program's iterate kept for the next one's warm start: the first with
+/// its relative gap and its primal and dual residuals (relative to the
+/// cold start's) at most this. The cold start spends a third of its
+/// iterations there (case 1, M2: 33 of 33-37; from the warm start 15-23;
+/// the slope 17-19 and 13-15). At 0.01 the warm start is worse than the
+/// cold one on the slope; with the gap alone (no residuals) too.
+constexpr double kWarmStartGap = 0.1;
 
 /// Row-major 2D view for Expression::eval.
 struct Table
@@ -83,6 +97,11 @@ soc::Vec GT_times(double sp, const soc::Vec& z)
 soc::Mat G_inverse(double sp)
 {
   return {{{0.5 / sp, -0.5, 0.0}, {0.5 / sp, 0.5, 0.0}, {0.0, 0.0, -0.5}}};
+}
+
+double squares(const std::vector<double>& v)
+{
+  return std::inner_product(v.begin(), v.end(), v.begin(), 0.0);
 }
 
 void mark_modified(Vec v)
@@ -304,6 +323,7 @@ StaticLimit::StaticLimit(DiscreteBody body, std::vector<double> cohesion,
   _mechanism = std::make_shared<df::Function<T>>(_body.V);
   _mechanism->name = "collapse mechanism";
   _work = std::make_unique<Workspace>(_body);
+  _warm = std::make_unique<Iterate>();
 }
 
 StaticLimit::~StaticLimit() = default;
@@ -484,6 +504,19 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       zw[nc * k + i] = _wall[k].w * std::sqrt(area) / area;
     }
   std::fill(w.y.mutable_array().begin(), w.y.mutable_array().end(), 0.0);
+  // A warm start: the last program's iterate where its gap and residuals
+  // had fallen tenfold, well inside the cones and centred there; the new
+  // strength enters as residuals.
+  Iterate& warm = *_warm;
+  if (settings.warm_start and warm.valid)
+  {
+    sig = warm.sig; s = warm.s; z = warm.z; tw = warm.tw; sw = warm.sw; zw = warm.zw;
+    lambda = warm.lambda;
+    std::copy(warm.y.begin(), warm.y.end(), w.y.mutable_array().begin());
+    w.y.scatter_fwd();
+  }
+  bool stored = false;
+  double primal0 = 0, dual0 = 0;  // the residuals at the start
 
   std::vector<double> e_y(3 * N), r_d(3 * N), r_g(3 * N), Pm(9 * N), tangent(16 * std::size_t(_local_cells) * npts, 0.0),
       Asig(3 * N), e_dy(3 * N), ds(3 * N), ds_a(3 * N), dz_a(3 * N);
@@ -574,6 +607,17 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     // The end game can lose the residuals (the scaling's condition grows as
     // 1/gap): the best iterate so far is kept, and where the residuals have
     // grown a hundredfold from it, the method stops there.
+    if (it == 0)
+    {
+      primal0 = std::max(primal, settings.tolerance);
+      dual0 = std::max(dual, settings.dual_tolerance);
+    }
+    if (!stored and std::max({rel_gap, primal / primal0, dual / dual0}) <= kWarmStartGap)
+    {
+      warm = {sig, s, z, tw, sw, zw, std::vector<double>(w.y.array().begin(), w.y.array().end()),
+              lambda, true};
+      stored = true;
+    }
     const double score = std::max({primal / settings.tolerance, dual / settings.dual_tolerance,
                                    rel_gap / settings.gap_tolerance});
     if (score < best.score)
@@ -842,14 +886,15 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
     };
     Direction d, c;
     std::vector<double> Rx(3 * N), Rz(3 * N), Rxw(nv * K), Rzw(nc * K);
-    auto newton = [&](const std::vector<double>& bz, const std::vector<double>& bzw)
+    auto newton = [&](const std::vector<double>& bz, const std::vector<double>& bzw,
+                      int refinements)
     {
       for (std::size_t i = 0; i < 3 * N; ++i)
         Rx[i] = -r_d[i];
       for (std::size_t i = 0; i < nv * K; ++i)
         Rxw[i] = -r_dw[i];
       kkt_solve(Rx, Rxw, -rd_lambda, w.r_p_negated(), bz, bzw, d, w.dy);
-      for (int refinement = 0; refinement < kKktRefinements; ++refinement)
+      for (int refinement = 0; refinement < refinements; ++refinement)
       {
         // Residuals of the full system at (d, dy).
         strain(w.dy, e_dy);
@@ -891,6 +936,15 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
           for (std::size_t i = 0; i < ry.size(); ++i)
             ry[i] = -rp[i] - (ry[i] - d.lambda * fa[i]);
         }
+        const double ry = dl::la::norm(w.Ry);
+        const double residual2 = sum_over_ranks(comm, squares(Rx) + squares(Rxw) + squares(Rz)
+                                                          + squares(Rzw))
+                                 + Rl * Rl + ry * ry;
+        const double rhs2 = sum_over_ranks(comm, squares(r_d) + squares(r_dw) + squares(bz)
+                                                     + squares(bzw))
+                            + rd_lambda * rd_lambda + rp_norm * rp_norm;
+        if (residual2 <= kKktExact * kKktExact * rhs2)
+          break;
         kkt_solve(Rx, Rxw, Rl, w.Ry, Rz, Rzw, c, w.ddy);
         for (std::size_t i = 0; i < 3 * N; ++i)
         {
@@ -942,7 +996,7 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       bz[i] = -r_g[i] + s[i];
     for (std::size_t i = 0; i < nc * K; ++i)
       bzw[i] = -r_gw[i] + sw[i];
-    newton(bz, bzw);
+    newton(bz, bzw, 0);
     for (std::size_t p = 0; p < N; ++p)
     {
       const soc::Vec v = W[p].times({d.zhat[3 * p], d.zhat[3 * p + 1], d.zhat[3 * p + 2]});
@@ -987,7 +1041,7 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
       lrcw[i] = rc / lw[i];
       bzw[i] = -r_gw[i] - dw[i] * lrcw[i];
     }
-    newton(bz, bzw);
+    newton(bz, bzw, kKktRefinements);
     for (std::size_t p = 0; p < N; ++p)
     {
       const soc::Vec v = W[p].times({lrc[p][0] - d.zhat[3 * p], lrc[p][1] - d.zhat[3 * p + 1],
@@ -1046,24 +1100,31 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
 }
 
 StrengthReductionResult StaticLimit::factor_of_safety(double tol,
-                                                      const ConeProgramSettings& settings)
+                                                      const ConeProgramSettings& settings,
+                                                      double F_start)
 {
+  if (!(F_start > 0))
+    throw std::invalid_argument("StaticLimit::factor_of_safety: the first F must be positive");
   StrengthReductionResult r;
   const auto start = std::chrono::steady_clock::now();
-  // A program whose end game fails is solved again on a more central path
-  // (shorter steps), and then, as the secant needs lambda near the F it
-  // asks for, not at it, 1 % further on.
+  // Every program after the first starts warm, from the last one's iterate.
+  // A program whose end game fails is solved again from the cold start on a
+  // more central path (shorter steps), and then, as the secant needs lambda
+  // near the F it asks for, not at it, 1 % further on.
   auto lambda_at = [&](double& F)
   {
     ConeProgramSettings central = settings;
     central.step_fraction = std::min(settings.step_fraction, 0.9);
     central.max_iterations = 2 * settings.max_iterations;
+    central.warm_start = false;
     ConeProgramResult c;
     for (int attempt = 0; attempt < 3; ++attempt)
     {
       if (attempt == 2)
         F *= 1.01;
-      c = load_factor(F, attempt == 0 ? settings : central);
+      ConeProgramSettings first = settings;
+      first.warm_start = r.programs > 0;
+      c = load_factor(F, attempt == 0 ? first : central);
       ++r.programs;
       r.iterations += c.iterations;
       if (c.optimal)
@@ -1075,7 +1136,7 @@ StrengthReductionResult StaticLimit::factor_of_safety(double tol,
     return c.lambda;
   };
   // lambda falls with F; log lambda against log F is nearly linear.
-  double F0 = 1, l0 = lambda_at(F0);
+  double F0 = F_start, l0 = lambda_at(F0);
   double F1 = F0 * std::pow(l0, 0.7), l1 = lambda_at(F1);
   for (int i = 0; i < 12 and !(std::abs(l1 - 1) < tol); ++i)
   {

@@ -102,6 +102,9 @@ struct ConeProgramSettings
   /// Each step goes this fraction of the way to the cones' boundary.
   double step_fraction = 0.99;
   bool verbose = false;    // one line per iteration on stdout (rank 0)
+  /// Start from the last program's iterate at a moderate gap (its strength
+  /// is another F's) instead of the cold start.
+  bool warm_start = false;
 };
 
 struct ConeProgramResult
@@ -143,9 +146,12 @@ public:
 
   /// lambda for the strength divided by F: c/F, tan(phi)/F.
   ConeProgramResult load_factor(double F, const ConeProgramSettings& settings = {});
-  /// F with lambda(F) = 1 to |lambda - 1| <= tol, from F = 1.
+  /// F with lambda(F) = 1 to |lambda - 1| <= tol, by the secant from
+  /// F_start (a guess of F: one cone program fewer where it is close).
+  /// Each program after the first starts warm from the one before.
   StrengthReductionResult factor_of_safety(double tol = 1e-4,
-                                           const ConeProgramSettings& settings = {});
+                                           const ConeProgramSettings& settings = {},
+                                           double F_start = 1);
 
   /// The collapse mechanism of the last cone program: the velocity field
   /// (its dual) with f(v) = 1, zero where the body stands still.
@@ -155,6 +161,12 @@ public:
 
 private:
   class Workspace;
+  struct Iterate
+  {
+    std::vector<double> sig, s, z, tw, sw, zw, y;
+    double lambda = 0;
+    bool valid = false;
+  };
   DiscreteBody _body;
   std::vector<double> _cohesion, _phi;  // per owned cell
   double _S;
@@ -174,6 +186,7 @@ private:
   std::vector<std::int32_t> _support_dofs;  // owned and ghost dofs held
   std::shared_ptr<dolfinx::fem::Function<T>> _mechanism;
   std::unique_ptr<Workspace> _work;
+  std::unique_ptr<Iterate> _warm;
 };
 
 } // namespace hopper::plasticity

@@ -95,9 +95,10 @@ struct ConeProgramSettings
   double tolerance = 1e-8;
   double dual_tolerance = 1e-6;
   /// Relative gap at the optimum: lambda <= optimum <= lambda (1 + this),
-  /// up to the residuals. (1e-9 reaches the same F to 5 digits on the
-  /// slope in 1.2-1.5 times the iterations.)
-  double gap_tolerance = 1e-6;
+  /// up to the residuals: a tenth of the secant's tolerance on lambda.
+  /// (1e-6 gives F to 6 digits the same on case 1, M2, in 8 % more
+  /// iterations; 1e-9 the slope's F to 5 digits in 1.2-1.5 times them.)
+  double gap_tolerance = 1e-5;
   int max_iterations = 100;
   /// Each step goes this fraction of the way to the cones' boundary.
   double step_fraction = 0.99;

@@ -538,7 +538,7 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     if (falls)
       history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
                          m.pattern, m.height, m.width_at_outlet, m.reaches_top, fallen_all,
-                         area_all, "", A.static_limit}); // (rest_placed: below)
+                         area_all, "", A.static_limit, A.by_static_limit}); // (rest_placed: below)
     else
     {
       top = max_over_ranks(comm, top);
@@ -847,6 +847,7 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"fallen_cells", r.fallen_cells},
                       {"fallen_area", r.fallen_area},
                       {"rest_placed", r.rest_placed},
+                      {"by_static_limit", r.by_static_limit},
                       {"static_limit", to_json(r.static_limit)}});
   bool bound = false;
   const double F1 = first_round_factor(a, bound);

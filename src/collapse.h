@@ -145,6 +145,9 @@ struct CollapseRound
   /// releases, as after a tearing).
   std::string rest_placed;
   StaticLimitCheck static_limit;    // of the round's powder
+  /// F_lo, F_hi are the static limit's bracket (search = "static_limit"),
+  /// not the Newton search's.
+  bool by_static_limit = false;
 };
 
 struct CollapseAnalysis

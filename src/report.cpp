@@ -347,18 +347,24 @@ void print_report(MPI_Comm comm, const RunResult& r,
                    1e3 * rd.dome_height);
         continue;
       }
+      // (A round decided by the static limit has its bracket, which for the
+      // non-dilating wall is wide: no midpoint is printed for it.)
       fmt::print("    round {} collapsed ({}, F {}): a {} {:.0f} mm high; {} cells "
                  "({:.1f} % of the powder) fell out\n",
                  k + 1,
-                 rd.below_range ? "no equilibrium even at F_min"
-                 : rd.determined ? "bracketed"
-                                 : "a mechanism at the gate release",
-                 rd.below_range  ? fmt::format("< {:.2f}", rd.F_hi)
-                 : rd.determined ? fmt::format("= {:.3f}", 0.5 * (rd.F_lo + rd.F_hi))
-                                 : fmt::format(">= {:.3f}", rd.F_lo),
+                 rd.by_static_limit ? "by the static limit"
+                 : rd.below_range   ? "no equilibrium even at F_min"
+                 : rd.determined    ? "bracketed"
+                                    : "a mechanism at the gate release",
+                 rd.by_static_limit and rd.F_lo < rd.F_hi
+                     ? fmt::format("in [{:.3f}, {:.3f}]", rd.F_lo, rd.F_hi)
+                 : rd.by_static_limit ? fmt::format("= {:.3f}", rd.F_hi)
+                 : rd.below_range     ? fmt::format("< {:.2f}", rd.F_hi)
+                 : rd.determined      ? fmt::format("= {:.3f}", 0.5 * (rd.F_lo + rd.F_hi))
+                                      : fmt::format(">= {:.3f}", rd.F_lo),
                  rd.pattern == "local" ? "dome" : "channel", 1e3 * rd.dome_height,
                  rd.fallen_cells, 100 * rd.fallen_area / std::max(a.filled_area, 1e-300));
-      if (rd.static_limit.computed)
+      if (rd.static_limit.computed and !rd.by_static_limit)
         fmt::print("      its static limit: {}\n",
                    rd.static_limit.bracket()
                        ? fmt::format("[{:.3f}, {:.3f}]", rd.static_limit.F_lower, rd.static_limit.F)

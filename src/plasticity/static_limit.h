@@ -162,6 +162,7 @@ public:
 
 private:
   class Workspace;
+  class Program;  // one cone program (static_limit.cpp)
   struct Iterate
   {
     std::vector<double> sig, s, z, tw, sw, zw, y;

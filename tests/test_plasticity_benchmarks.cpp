@@ -188,6 +188,27 @@ TEST(PlasticBenchmark, SlopeStaticLimitLiesInTheSearchBracket)
   EXPECT_LE(limit.programs, 10);
 }
 
+// The secant's programs after the first start warm (static_limit.h): at
+// the F they found, a cold program must give the same lambda = 1, and a
+// secant started at that F must stop there within two programs.
+TEST(PlasticBenchmark, SlopeStaticLimitFromAWarmStartMatchesTheColdStart)
+{
+  slope_static_limit(2, 1, false,
+                     [](StaticLimit& limit, const StrengthReductionResult& r)
+                     {
+                       ASSERT_TRUE(r.converged);
+                       ASSERT_GT(r.programs, 2);
+                       const ConeProgramResult cold = limit.load_factor(r.F);
+                       ASSERT_TRUE(cold.optimal) << cold.message;
+                       EXPECT_NEAR(cold.lambda, 1.0, 2e-4);
+                       const StrengthReductionResult again
+                           = limit.factor_of_safety(1e-4, {}, r.F);
+                       ASSERT_TRUE(again.converged);
+                       EXPECT_LE(again.programs, 2);
+                       EXPECT_NEAR(again.F / r.F, 1.0, 2e-4);
+                     });
+}
+
 // The static limit converges with the mesh from above, towards the
 // published 1.38-1.40 (P2: 1.4616, 1.4207, 1.4066 on levels 1-3).
 TEST(PlasticBenchmark, SlopeStaticLimitDecreasesWithTheMesh)

@@ -423,7 +423,9 @@ CollapseResult slope_factor_of_safety(int degree, int level, bool verbose, bool 
       P, solver, [&](double F) { P.set_material(reduced(F)); }, 1.0, 0.2, s, crit);
 }
 
-StrengthReductionResult slope_static_limit(int degree, int level, bool verbose)
+StrengthReductionResult slope_static_limit(
+    int degree, int level, bool verbose,
+    const std::function<void(StaticLimit&, const StrengthReductionResult&)>& then)
 {
   MPI_Comm comm = MPI_COMM_WORLD;
   const double H = 1, gamma = 1, c = 0.05 * gamma * H, phi = 20.0 * M_PI / 180.0;
@@ -439,7 +441,10 @@ StrengthReductionResult slope_static_limit(int degree, int level, bool verbose)
                     std::vector<double>(n, phi), gamma * H, solver);
   ConeProgramSettings settings;
   settings.verbose = verbose;
-  return limit.factor_of_safety(1e-4, settings);
+  const StrengthReductionResult r = limit.factor_of_safety(1e-4, settings);
+  if (then)
+    then(limit, r);
+  return r;
 }
 
 } // namespace hopper::plasticity

@@ -157,7 +157,11 @@ CollapseResult slope_factor_of_safety(int degree, int level, bool verbose = fals
 
 /// The same slope's factor of safety (psi = phi) by the discrete static
 /// limit on the same mesh and points (static_limit.h): no load steps, no
-/// Newton. It is the limit the associated search approaches.
-StrengthReductionResult slope_static_limit(int degree, int level, bool verbose = false);
+/// Newton. It is the limit the associated search approaches. `then`, if
+/// given, is called with the cone program and the result (tests solve it
+/// again there).
+StrengthReductionResult slope_static_limit(
+    int degree, int level, bool verbose = false,
+    const std::function<void(StaticLimit&, const StrengthReductionResult&)>& then = {});
 
 } // namespace hopper::plasticity

@@ -323,7 +323,6 @@ StaticLimit::StaticLimit(DiscreteBody body, std::vector<double> cohesion,
   _mechanism = std::make_shared<df::Function<T>>(_body.V);
   _mechanism->name = "collapse mechanism";
   _work = std::make_unique<Workspace>(_body);
-  _warm = std::make_unique<Iterate>();
 }
 
 StaticLimit::~StaticLimit() = default;
@@ -421,7 +420,7 @@ private:
 StaticLimit::Program::Program(StaticLimit& limit, double F)
     : _body(limit._body), _wall(limit._wall), _weights(limit._weights), _vinv(limit._vinv),
       _support_dofs(limit._support_dofs), _local_cells(limit._local_cells), _S(limit._S),
-      _mechanism(limit._mechanism), warm(*limit._warm), w(*limit._work), cells(limit._body.cells),
+      _mechanism(limit._mechanism), warm(limit._warm), w(*limit._work), cells(limit._body.cells),
       npts(limit._npts), N(limit._weights.size()), K(limit._wall.size()), nv(limit._wall_vars),
       nc(limit._wall_cones), comm(limit._body.V->mesh()->comm()), h0(N), sp(N),
       point4(std::size_t(_local_cells) * npts * 4, 0.0), ksp(limit._solver.ksp()),

@@ -163,6 +163,7 @@ public:
 private:
   class Workspace;
   class Program;  // one cone program (static_limit.cpp)
+  /// A program's iterate kept for the next program's warm start.
   struct Iterate
   {
     std::vector<double> sig, s, z, tw, sw, zw, y;
@@ -188,7 +189,7 @@ private:
   std::vector<std::int32_t> _support_dofs;  // owned and ghost dofs held
   std::shared_ptr<dolfinx::fem::Function<T>> _mechanism;
   std::unique_ptr<Workspace> _work;
-  std::unique_ptr<Iterate> _warm;
+  Iterate _warm;
 };
 
 } // namespace hopper::plasticity

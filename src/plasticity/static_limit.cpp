@@ -48,10 +48,11 @@ constexpr int kKktRefinements = 2;
 constexpr double kKktExact = 1e-13;
 /// A program's iterate kept for the next one's warm start: the first with
 /// its relative gap and its primal and dual residuals (relative to the
-/// cold start's) at most this. The cold start spends a third of its
-/// iterations there (case 1, M2: 33 of 33-37; from the warm start 15-23;
-/// the slope 17-19 and 13-15). At 0.01 the warm start is worse than the
-/// cold one on the slope; with the gap alone (no residuals) too.
+/// cold start's) at most this. A cold program of case 1 (M2) reaches it
+/// in 19 of its 33 iterations; the bracket's eight programs then take 154
+/// iterations instead of 275 (0.3 and 0.03: 164 and 156). With the gap
+/// alone as the criterion the slope's kept iterates still had a dual
+/// residual of 0.87, and its programs took more iterations warm than cold.
 constexpr double kWarmStartGap = 0.1;
 
 /// Row-major 2D view for Expression::eval.

@@ -9,8 +9,10 @@ The Newton search reports F to its bracket (0.5 %); the static limit the
 discrete limit itself where the walls make it the FE's problem, and for the
 case's non-dilating Coulomb wall the bracket [adhesion alone, friction]
 that holds the limit (docs/numerics.md, "The static limit in the driver").
-One core, one run at a time, the ratio against the Newton search on the
-same mesh.
+The static limit also after a fill in one layer instead of ten
+(cases/case1_collapse_quick.toml): with Jenike's flow consolidation it
+needs of the fill only the density. One core, one run at a time, the
+ratio against the Newton search on the same mesh.
 
     /usr/bin/python3 bench/collapse_cost.py [--hopper build/hopper] [--meshes M1 M2]
         [--runs DIR]
@@ -29,14 +31,18 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "bench" / "results"
 CASE = ROOT / "cases" / "case1_collapse.toml"
 MESHES = {"M1": (0.04, 0.01), "M2": (0.02, 0.005), "M3": (0.01, 0.0025)}
-SEARCHES = ["newton", "static_limit"]
+# (search, filling layers): the case's 10 layers, and the static limit after
+# a fill in one layer (cases/case1_collapse_quick.toml: the static limit
+# needs only the filled density, as the consolidation is Jenike's flow state)
+CONFIGS = [("newton", 10), ("static_limit", 10), ("static_limit", 1)]
 
 
-def run(hopper, runs, mesh, search):
+def run(hopper, runs, mesh, search, layers):
     bulk, fine = MESHES[mesh]
-    out = runs / f"{mesh}_{search}"
-    toml = runs / f"{mesh}_{search}.toml"
+    out = runs / f"{mesh}_{search}_{layers}"
+    toml = runs / f"{mesh}_{search}_{layers}.toml"
     toml.write_text(f'base = "{CASE}"\n[opening]\nmax_rounds = 1\nsearch = "{search}"\n'
+                    f"[filling]\nlayers = {layers}\n"
                     f"[mesh]\nsize_bulk = {bulk}\nsize_outlet = {fine}\n"
                     f"size_transition = {fine}\n[output]\nplots = false\n")
     start = time.time()
@@ -50,7 +56,7 @@ def run(hopper, runs, mesh, search):
     sl = c["static_limit"]
     static_s = sl["seconds"] if sl["computed"] else 0.0
     collapse_s = c["gate_release_seconds"] + c["search_seconds"] + static_s
-    return {"mesh": mesh, "search": search, "dofs": s["mesh"].get("dofs", ""),
+    return {"mesh": mesh, "search": search, "layers": layers, "dofs": s["mesh"].get("dofs", ""),
             "seconds": round(wall, 1),
             "fill_s": round(s["seconds"] - collapse_s, 1),
             "gate_release_s": round(c["gate_release_seconds"], 1),
@@ -76,8 +82,8 @@ def main():
     runs.mkdir(parents=True, exist_ok=True)
     rows = []
     for mesh in args.meshes:
-        for search in SEARCHES:
-            r = run(args.hopper, runs, mesh, search)
+        for search, layers in CONFIGS:
+            r = run(args.hopper, runs, mesh, search, layers)
             print(r, flush=True)
             rows.append(r)
     for r in rows:
@@ -90,18 +96,18 @@ def main():
         w.writerows(rows)
     lines = ["# Case 1's first round end to end: Newton search against the static limit",
              "", "`/usr/bin/python3 bench/collapse_cost.py` (one core, one run at a time; "
-             "cases/case1_collapse.toml with `max_rounds = 1`). F: the search's bracket, "
+             "cases/case1_collapse.toml with `max_rounds = 1`; layers: the fill's). F: the search's bracket, "
              "or the static limit's (the non-dilating wall's limit lies in [adhesion alone, "
              "friction]). Fill: the run's time outside the opening.", "",
-             "| mesh | search | run s | x Newton | fill s | gate release s | Newton search s | "
+             "| mesh | search | layers | run s | x Newton | fill s | gate release s | Newton search s | "
              "static limit s | Newton solves | cone programs (IP iterations) | F | "
              "static bracket | verdict | dome mm |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         F = (f"[{r['F_lo']:.4f}, {r['F_hi']:.4f}]")
         bracket = (f"[{r['static_F_lower']}, {r['static_F']}]" if r["static_F_lower"] != ""
                    else str(r["static_F"]))
-        lines.append(f"| {r['mesh']} | {r['search']} | {r['seconds']} | {r['x_newton']} | "
+        lines.append(f"| {r['mesh']} | {r['search']} | {r['layers']} | {r['seconds']} | {r['x_newton']} | "
                      f"{r['fill_s']} | {r['gate_release_s']} | {r['search_s']} | "
                      f"{r['static_limit_s']} | {r['newton_solves']} | {r['cone_programs']} "
                      f"({r['interior_point_iterations']}) | {F} | {bracket} | {r['verdict']} | "

@@ -113,6 +113,11 @@ add_test(NAME stability_subset
 add_test(NAME static_limit_shallow_bin
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/bench/static_limit.py --check
           --hopper $<TARGET_FILE:hopper> --runs ${CMAKE_CURRENT_BINARY_DIR}/static_limit)
+# cases/case1_collapse_quick.toml (one filling layer) gives the ten layers'
+# static bracket and verdict (tests/quick_collapse_case.py).
+add_test(NAME quick_collapse_case
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/quick_collapse_case.py
+          --hopper $<TARGET_FILE:hopper> --runs ${CMAKE_CURRENT_BINARY_DIR}/quick_collapse_case)
 
 # The orthotropic closure in one cell at fixed strain (docs/orthotropic_closure.md):
 # one fixed point, the Jacobian's eigenvalues {p, p w} as derived, the plain

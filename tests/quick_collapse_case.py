@@ -1,0 +1,66 @@
+#!/usr/bin/env python3
+"""The quick case (cases/case1_collapse_quick.toml: one filling layer, F by
+the static limit alone) against the same static search after the ten
+layers of cases/case1_collapse.toml, both on the 40/10 mm mesh: the one
+layer must leave the verdict and the static bracket where the ten put them
+(to 1 %: measured 0.2-0.3 % on this mesh and on 20/5 mm), or the case's
+claim that the static limit needs of the fill only its density is wrong.
+
+    /usr/bin/python3 tests/quick_collapse_case.py --hopper build/hopper --runs DIR
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+M1 = "[mesh]\nsize_bulk = 0.04\nsize_outlet = 0.01\nsize_transition = 0.01\n[output]\nplots = false\n"
+
+
+def run(hopper, runs, name, toml_text):
+    toml = runs / f"{name}.toml"
+    toml.write_text(toml_text)
+    out = runs / name
+    p = subprocess.run([hopper, "run", str(toml), "--out", str(out)], capture_output=True,
+                       text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    if p.returncode != 0:
+        sys.exit(f"quick_collapse_case.py: {toml}: hopper failed: {p.stderr.strip()[-400:]}")
+    return json.loads((out / "summary.json").read_text())
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--hopper", required=True)
+    ap.add_argument("--runs", required=True)
+    args = ap.parse_args()
+    runs = Path(args.runs)
+    runs.mkdir(parents=True, exist_ok=True)
+    quick = run(args.hopper, runs, "quick",
+                f'base = "{ROOT / "cases" / "case1_collapse_quick.toml"}"\n' + M1)
+    ten = run(args.hopper, runs, "ten_layers",
+              f'base = "{ROOT / "cases" / "case1_collapse.toml"}"\n'
+              '[opening]\nmax_rounds = 1\nsearch = "static_limit"\n' + M1)
+    failures = []
+    if len(quick["steps"]) != 1 or len(ten["steps"]) != 10:
+        failures.append(f"layers: {len(quick['steps'])} and {len(ten['steps'])}, not 1 and 10")
+    q, t = quick["opening"]["collapse"]["static_limit"], ten["opening"]["collapse"]["static_limit"]
+    if not (q["computed"] and t["computed"]):
+        failures.append(f"static limit not computed: {q.get('note')} / {t.get('note')}")
+    else:
+        for key in ("factor_of_safety", "factor_of_safety_lower"):
+            ratio = q[key] / t[key]
+            print(f"{key}: one layer {q[key]:.4f}, ten {t[key]:.4f} (ratio {ratio:.4f})")
+            if abs(ratio - 1) > 0.01:
+                failures.append(f"{key}: {q[key]:.4f} against {t[key]:.4f}")
+    vq, vt = quick["verdict"]["outcome"], ten["verdict"]["outcome"]
+    print(f"verdict: {vq} / {vt}")
+    if vq != vt:
+        failures.append(f"verdict {vq} against {vt}")
+    if failures:
+        sys.exit("quick_collapse_case.py: " + "; ".join(failures))
+
+
+if __name__ == "__main__":
+    main()

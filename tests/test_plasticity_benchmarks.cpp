@@ -190,7 +190,8 @@ TEST(PlasticBenchmark, SlopeStaticLimitLiesInTheSearchBracket)
 
 // The secant's programs after the first start warm (static_limit.h): at
 // the F they found, a cold program must give the same lambda = 1, and a
-// secant started at that F must stop there within two programs.
+// secant started at that F must stop there: in one program where that
+// cold lambda is within the secant's tolerance, else in two.
 TEST(PlasticBenchmark, SlopeStaticLimitFromAWarmStartMatchesTheColdStart)
 {
   slope_static_limit(2, 1, false,
@@ -204,7 +205,7 @@ TEST(PlasticBenchmark, SlopeStaticLimitFromAWarmStartMatchesTheColdStart)
                        const StrengthReductionResult again
                            = limit.factor_of_safety(1e-4, {}, r.F);
                        ASSERT_TRUE(again.converged);
-                       EXPECT_LE(again.programs, 2);
+                       EXPECT_EQ(again.programs, std::abs(cold.lambda - 1) < 1e-4 ? 1 : 2);
                        EXPECT_NEAR(again.F / r.F, 1.0, 2e-4);
                      });
 }

@@ -179,6 +179,8 @@ public:
         y(f), r_p(f), q(f), dy(f), ddy(f), Ry(f), minus_r_p(f), Mf(f), rhs(f), sol(f)
   {
     rhs_petsc = dl::la::petsc::create_vector_wrap(rhs);
+    VecDuplicate(rhs_petsc, &residual_petsc);
+    VecDuplicate(rhs_petsc, &correction_petsc);
     sol_petsc = dl::la::petsc::create_vector_wrap(sol);
     dl::la::SparsityPattern pattern = df::create_sparsity_pattern(*b.stiffness);
     // The dofs no cell of the body reaches (fallen, not yet filled) are
@@ -194,6 +196,8 @@ public:
   {
     VecDestroy(&rhs_petsc);
     VecDestroy(&sol_petsc);
+    VecDestroy(&residual_petsc);
+    VecDestroy(&correction_petsc);
   }
   dl::la::Vector<T> f, y, r_p, q, dy, ddy, Ry, minus_r_p, Mf, rhs, sol;
   const dl::la::Vector<T>& r_p_negated()
@@ -205,6 +209,7 @@ public:
     return minus_r_p;
   }
   Vec rhs_petsc = nullptr, sol_petsc = nullptr;
+  Vec residual_petsc = nullptr, correction_petsc = nullptr;  // of the refined solves
   std::unique_ptr<dl::la::petsc::Matrix> M;
 };
 
@@ -395,6 +400,7 @@ private:
   double Gw[3][2] = {}, hw[3] = {};
   double f_norm = 0, h_norm = 0;
   std::vector<double> point4;  // the point stresses' coefficient
+  Table strain_values;         // e4 at the points (strain())
   KSP ksp;
   double worst_backward_error = 0;
   PetscReal M_norm = 0;        // of this iteration's M (set where it is assembled)
@@ -424,7 +430,9 @@ StaticLimit::Program::Program(StaticLimit& limit, double F)
       _mechanism(limit._mechanism), warm(limit._warm), w(*limit._work), cells(limit._body.cells),
       npts(limit._npts), N(limit._weights.size()), K(limit._wall.size()), nv(limit._wall_vars),
       nc(limit._wall_cones), comm(limit._body.V->mesh()->comm()), h0(N), sp(N),
-      point4(std::size_t(_local_cells) * npts * 4, 0.0), ksp(limit._solver.ksp()),
+      point4(std::size_t(_local_cells) * npts * 4, 0.0),
+      strain_values{std::vector<double>(cells.size() * npts * 4), std::size_t(npts) * 4},
+      ksp(limit._solver.ksp()),
       held(w.f.array().size(), 0), e_y(3 * N), r_d(3 * N), r_g(3 * N), wr_y(nv * K),
       r_dw(nv * K), r_gw(nc * K), W(N), lam(N), Pm(9 * N),
       tangent(16 * std::size_t(_local_cells) * npts, 0.0), dw(nc * K), lw(nc * K), Pw(4 * K),
@@ -476,7 +484,7 @@ void StaticLimit::Program::strain(const dl::la::Vector<T>& v, std::vector<double
 {
   std::copy(v.array().begin(), v.array().end(), _body.velocity->x()->mutable_array().begin());
   _body.velocity->x()->scatter_fwd();
-  Table t{std::vector<double>(cells.size() * npts * 4), std::size_t(npts) * 4};
+  Table& t = strain_values;
   _body.strain->eval(std::span<const std::int32_t>(cells), t);
   e.resize(3 * N);
   for (std::size_t p = 0; p < N; ++p)
@@ -546,9 +554,7 @@ void StaticLimit::Program::solve_M(const dl::la::Vector<T>& b, dl::la::Vector<T>
   PetscReal b_norm = 0;
   VecNorm(w.rhs_petsc, NORM_2, &b_norm);
   VecSet(w.sol_petsc, 0.0);
-  Vec r, dx;
-  VecDuplicate(w.rhs_petsc, &r);
-  VecDuplicate(w.rhs_petsc, &dx);
+  Vec r = w.residual_petsc, dx = w.correction_petsc;
   VecCopy(w.rhs_petsc, r);
   PetscReal r_norm = b_norm, x_norm = 0;
   for (int k = 0; k < 4; ++k)
@@ -566,8 +572,6 @@ void StaticLimit::Program::solve_M(const dl::la::Vector<T>& b, dl::la::Vector<T>
     if (r_norm <= kRefinedResidual * (b_norm + M_norm * x_norm) or r_norm > 0.5 * previous)
       break;
   }
-  VecDestroy(&r);
-  VecDestroy(&dx);
   worst_backward_error = std::max(worst_backward_error, r_norm / (b_norm + M_norm * x_norm));
   std::copy(w.sol.array().begin(), w.sol.array().end(), x.mutable_array().begin());
   x.scatter_fwd();
@@ -1258,6 +1262,13 @@ StrengthReductionResult StaticLimit::factor_of_safety(double tol,
   };
   // lambda falls with F; log lambda against log F is nearly linear.
   double F0 = F_start, l0 = lambda_at(F0);
+  if (std::abs(l0 - 1) < tol)
+  {
+    r.F = F0;
+    r.converged = true;
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return r;
+  }
   double F1 = F0 * std::pow(l0, 0.7), l1 = lambda_at(F1);
   for (int i = 0; i < 12 and !(std::abs(l1 - 1) < tol); ++i)
   {

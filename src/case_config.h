@@ -176,6 +176,8 @@ struct OpeningSettings
   bool static_limit = true;
   /// F and the mechanism from the static limit alone (CollapseSettings).
   bool search_by_static_limit = false;
+  /// The static limit's lower end beside the wall's fixed point (CollapseSettings).
+  bool static_limit_bracket = true;
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

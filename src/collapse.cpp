@@ -177,7 +177,7 @@ private:
 };
 } // namespace
 
-StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose)
+StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose, bool bracket)
 {
   StaticLimitCheck r;
   if (model.tension_cutoff() < 1)
@@ -200,22 +200,50 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose)
     LinearSolver solver(mesh->comm(), "hopper_limit_", plasticity::static_limit_solver_options());
     plasticity::ConeProgramSettings cp;
     cp.verbose = verbose;
-    auto solve = [&](bool friction, double F_start)
+    auto count = [&](const plasticity::StrengthReductionResult& F)
     {
-      plasticity::StaticLimit limit(model.limit_body(friction), cohesion, phi, 0.0, solver);
-      const plasticity::StrengthReductionResult F = limit.factor_of_safety(1e-4, cp, F_start);
       r.programs += F.programs;
       r.iterations += F.iterations;
-      if (!F.converged)
-        throw std::runtime_error("the secant for lambda(F) = 1 did not converge");
-      if (friction)
-        r.mechanism = limit.mechanism();
-      return F.F;
+      return F.converged;
     };
-    r.F = solve(true, 1.0);
-    // The wall's adhesion alone: the lower end, from the upper one.
+    auto copy = [](const dolfinx::fem::Function<T>& f)
+    {
+      auto c = std::make_shared<dolfinx::fem::Function<T>>(f.function_space());
+      std::copy(f.x()->array().begin(), f.x()->array().end(), c->x()->mutable_array().begin());
+      return c;
+    };
+    plasticity::StaticLimit limit(model.limit_body(true), cohesion, phi, 0.0, solver);
+    const plasticity::StrengthReductionResult hi = limit.factor_of_safety(1e-4, cp, 1.0);
+    if (!count(hi))
+      throw std::runtime_error("the secant for lambda(F) = 1 did not converge");
+    r.F = hi.F;
+    r.mechanism = copy(*limit.mechanism());
     if (model.coulomb_walls() and !model.associated_wall_slip())
-      r.F_lower = solve(false, r.F);
+    {
+      // The non-dilating wall itself, by the fixed point on its normal
+      // traction from the associated wall's; then the wall's adhesion
+      // alone, the bracket's lower end, from there.
+      const plasticity::StrengthReductionResult nd
+          = limit.factor_of_safety_non_dilating_wall(cp, r.F);
+      r.wall_steps = nd.wall_steps;
+      r.wall_history = nd.wall_history;
+      if (count(nd))
+      {
+        // The associated wall's F bounds the non-dilating wall's from above;
+        // the fixed point can end above it by its own tolerance.
+        r.F_wall = std::min(nd.F, r.F);
+        r.mechanism = copy(*limit.mechanism());
+      }
+      if (bracket or !r.wall_converged())
+      {
+        plasticity::StaticLimit adhesion(model.limit_body(false), cohesion, phi, 0.0, solver);
+        const plasticity::StrengthReductionResult lo = adhesion.factor_of_safety(
+            1e-4, cp, std::isfinite(r.F_wall) ? r.F_wall : r.F);
+        if (!count(lo))
+          throw std::runtime_error("the secant for lambda(F) = 1 did not converge");
+        r.F_lower = lo.F;
+      }
+    }
     r.computed = true;
   }
   catch (const std::exception& e)
@@ -267,20 +295,21 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   model.set_gate_support(1.0);
   body.commit();
   if (settings.static_limit or settings.search_by_static_limit)
-    A.static_limit = static_limit_check(model, verbose);
+    A.static_limit = static_limit_check(model, verbose, settings.static_limit_bracket);
   if (!settings.associated and A.static_limit.computed)
     A.static_limit.note = "the search's flow rule is the material's (psi < phi): the static "
                           "limit is the associated problem's, an upper bound of the search's";
   const auto t0 = std::chrono::steady_clock::now(); // the gate release's time, without it
   const StaticLimitCheck& sl = A.static_limit;
   if (settings.search_by_static_limit and sl.computed
-      and (!sl.bracket() or sl.F < 1.0 or sl.F_lower > 1.0))
+      and (!sl.bracket() or sl.wall_converged() or sl.F < 1.0 or sl.F_lower > 1.0))
   {
     // The discrete limit decides: F itself where the program is the FE's
-    // (fixed walls, associated slip), else the verdict from the bracket.
+    // (fixed walls, associated slip) or the non-dilating wall's fixed point
+    // converged, else the verdict from the bracket.
     A.by_static_limit = true;
-    A.F_lo = sl.bracket() ? sl.F_lower : sl.F;
-    A.F_hi = sl.F;
+    A.F_lo = sl.wall_converged() ? sl.F_wall : sl.bracket() ? sl.F_lower : sl.F;
+    A.F_hi = sl.wall_converged() ? sl.F_wall : sl.F;
     A.search.lo = A.F_lo;
     A.search.hi = A.F_hi;
     A.search.confirmed = true;
@@ -792,6 +821,10 @@ nlohmann::json to_json(const StaticLimitCheck& r)
   return {{"computed", r.computed},
           {"factor_of_safety", r.computed ? nlohmann::json(r.F) : nlohmann::json()},
           {"factor_of_safety_lower", r.bracket() ? nlohmann::json(r.F_lower) : nlohmann::json()},
+          {"factor_of_safety_non_dilating_wall",
+           r.wall_converged() ? nlohmann::json(r.F_wall) : nlohmann::json()},
+          {"non_dilating_wall_steps", r.wall_steps},
+          {"non_dilating_wall_history", r.wall_history},
           {"cone_programs", r.programs},
           {"interior_point_iterations", r.iterations},
           {"seconds", r.seconds},

@@ -93,6 +93,10 @@ struct CollapseSettings
   /// ([opening] search = "static_limit"): where its bracket (a non-dilating
   /// Coulomb wall's) holds F = 1, the Newton search decides instead.
   bool search_by_static_limit = false;
+  /// The bracket's lower end, the wall's adhesion alone ([opening]
+  /// static_limit_bracket): computed always where the non-dilating wall's
+  /// fixed point does not converge; else a check of its F (4 cone programs).
+  bool static_limit_bracket = true;
   plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
 };
 
@@ -109,11 +113,19 @@ struct StaticLimitCheck
   double F = NAN;          // with the wall's friction
   double F_lower = NAN;    // with its adhesion alone (a non-dilating Coulomb wall only)
   bool bracket() const { return std::isfinite(F_lower); }
+  /// The non-dilating Coulomb wall's own F, by the fixed point on its
+  /// normal traction (NAN where it did not converge, or the wall is not
+  /// one): inside the bracket.
+  double F_wall = NAN;
+  int wall_steps = 0;                // the fixed point's steps
+  std::vector<double> wall_history;  // F after each
+  bool wall_converged() const { return std::isfinite(F_wall); }
   int programs = 0, iterations = 0;
   double seconds = 0;
   std::string note;        // why it was not computed, or what it does not cover
-  /// The collapse velocity of the program with the wall's friction (its
-  /// dual at lambda = 1): the mechanism of the discrete limit.
+  /// The collapse velocity (the dual at lambda = 1) of the non-dilating
+  /// wall's fixed point where it converged, else of the program with the
+  /// wall's associated friction: the mechanism of the discrete limit.
   std::shared_ptr<dolfinx::fem::Function<T>> mechanism;
 };
 
@@ -227,7 +239,8 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
 
 /// The static limit of the model's powder with the gate open (the model's
 /// current active cells, cohesion and density).
-StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose = false);
+StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose = false,
+                                    bool bracket = true);
 
 /// The factor of safety of the first round (the powder over the outlet as
 /// filled), as a critical width is found from: F where it is determined,

@@ -312,8 +312,11 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  a.stands ? "STANDS over the outlet" : "COLLAPSES", a.F_lo, a.F_hi);
     else if (a.by_static_limit)
       fmt::print("  opening (collapse analysis): {}; factor of safety F = {:.3f} by the static "
-                 "limit (no load steps, no Newton)\n",
-                 a.stands ? "STANDS over the outlet" : "COLLAPSES", a.F_lo);
+                 "limit (no load steps, no Newton{})\n",
+                 a.stands ? "STANDS over the outlet" : "COLLAPSES", a.F_lo,
+                 a.static_limit.wall_converged()
+                     ? "; the wall slips without dilating: a fixed point on its normal traction"
+                     : "");
     else
       fmt::print("  opening (collapse analysis): {}; factor of safety F = {:.3f} "
                  "(equilibrium at {:.3f}, none at {:.3f}; {} solves)\n",
@@ -325,6 +328,18 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "Newton) brackets F: [{:.3f}, {:.3f}], the wall's adhesion alone and its "
                  "friction (the wall slips without dilating; {} cone programs, {:.1f} s)\n",
                  sl.F_lower, sl.F, sl.programs, sl.seconds);
+    if (sl.computed and sl.bracket())
+      fmt::print("    and the non-dilating wall itself (a fixed point on its normal traction, {} "
+                 "cone programs): {}\n",
+                 sl.wall_steps,
+                 sl.wall_converged() ? fmt::format("F = {:.3f}, to 0.2 %", sl.F_wall)
+                                     : std::string("did not converge"));
+    else if (sl.computed and sl.wall_converged())
+      fmt::print("    the static limit of the same cells (a cone program: no load steps, no "
+                 "Newton): F = {:.3f} for the wall slipping without dilating (a fixed point on "
+                 "its normal traction, to 0.2 %), {:.3f} with its associated friction ({} cone "
+                 "programs, {:.1f} s; [opening] static_limit_bracket = false: no lower end)\n",
+                 sl.F_wall, sl.F, sl.programs, sl.seconds);
     else if (sl.computed)
       fmt::print("    the static limit of the same cells (a cone program: no load steps, no "
                  "Newton): F = {:.3f}, the limit the search approaches from below ({} cone "

@@ -2,9 +2,12 @@
 """The quick case (cases/case1_collapse_quick.toml: one filling layer, F by
 the static limit alone) against the same static search after the ten
 layers of cases/case1_collapse.toml, both on the 40/10 mm mesh: the one
-layer must leave the verdict and the static bracket where the ten put them
-(to 1 %: measured 0.2-0.3 % on this mesh and on 20/5 mm), or the case's
-claim that the static limit needs of the fill only its density is wrong.
+layer must leave the verdict and F (the non-dilating wall's, and the
+associated wall's above it) where the ten put them (to 1 %: measured
+0.2-0.3 % on this mesh and on 20/5 mm), or the case's claim that the
+static limit needs of the fill only its density is wrong. The ten layers'
+F must lie in their bracket [adhesion alone, associated friction], and the
+quick case's F must be the one it reports.
 
     /usr/bin/python3 tests/quick_collapse_case.py --hopper build/hopper --runs DIR
 """
@@ -49,11 +52,23 @@ def main():
     if not (q["computed"] and t["computed"]):
         failures.append(f"static limit not computed: {q.get('note')} / {t.get('note')}")
     else:
-        for key in ("factor_of_safety", "factor_of_safety_lower"):
+        for key in ("factor_of_safety", "factor_of_safety_non_dilating_wall"):
+            if q.get(key) is None or t.get(key) is None:
+                failures.append(f"{key} missing: {q.get(key)} / {t.get(key)}")
+                continue
             ratio = q[key] / t[key]
             print(f"{key}: one layer {q[key]:.4f}, ten {t[key]:.4f} (ratio {ratio:.4f})")
             if abs(ratio - 1) > 0.01:
                 failures.append(f"{key}: {q[key]:.4f} against {t[key]:.4f}")
+        F, lo, hi = (t.get("factor_of_safety_non_dilating_wall"), t.get("factor_of_safety_lower"),
+                     t.get("factor_of_safety"))
+        if None in (F, lo, hi) or not lo <= F <= hi:
+            failures.append(f"ten layers: F {F} not in the bracket [{lo}, {hi}]")
+        reported = quick["opening"]["collapse"]["factor_of_safety"]
+        if reported is None or q.get("factor_of_safety_non_dilating_wall") is None \
+                or abs(reported - q["factor_of_safety_non_dilating_wall"]) > 1e-9:
+            failures.append(f"the quick case reports F = {reported}, not the wall's "
+                            f"{q.get('factor_of_safety_non_dilating_wall')}")
     vq, vt = quick["verdict"]["outcome"], ten["verdict"]["outcome"]
     print(f"verdict: {vq} / {vt}")
     if vq != vt:

@@ -180,10 +180,11 @@ TEST(Arching, WideOutletCollapsesInALocalMechanismOverTheOutlet)
 // The static limit (src/plasticity/static_limit.h) beside the search, and
 // in place of it ([opening] search = "static_limit"): with the case's
 // non-dilating Coulomb walls the search's F lies inside the static bracket
-// [adhesion alone, friction]; where the bracket leaves out F = 1 the static
-// limit alone decides the verdict, the same as the search's, and its
-// mechanism (the program's dual) is the same kind: a dome over the outlet
-// at 0.25 m, nothing moving the whole content; at 0.08 m it stands.
+// [adhesion alone, friction], and the wall's own F (the fixed point on its
+// normal traction) is the search's; the static limit alone then decides
+// the verdict, the same as the search's, and its mechanism (the program's
+// dual) is the same kind: a dome over the outlet at 0.25 m, nothing moving
+// the whole content; at 0.08 m it stands.
 TEST(Arching, TheStaticLimitBracketsTheSearchAndDecidesTheSameVerdict)
 {
   for (double B : {0.25, 0.08})
@@ -194,16 +195,27 @@ TEST(Arching, TheStaticLimitBracketsTheSearchAndDecidesTheSameVerdict)
     ASSERT_TRUE(sl.bracket());
     std::cout << "B = " << B << ": search [" << newton.collapse.F_lo << ", "
               << newton.collapse.F_hi << "], static limit [" << sl.F_lower << ", " << sl.F
-              << "] (" << sl.programs << " cone programs, " << sl.seconds << " s)\n";
+              << "], the non-dilating wall's fixed point " << sl.F_wall << " ("
+              << sl.programs << " cone programs, " << sl.seconds << " s)\n";
     EXPECT_GE(newton.collapse.F_lo, sl.F_lower * (1 - 1e-3));
     EXPECT_LE(newton.collapse.F_lo, sl.F * (1 + 1e-3));
+    // The non-dilating wall's own F, by the fixed point on its normal
+    // traction: inside the bracket, and the Newton search's F (the same
+    // wall law, by load steps) to 0.5 %, where the bracket is 10-14 % wide.
+    // (Measured: 0.6980 in the search's [0.6973, 0.6992] at 0.25 m; 1.5706
+    // against [1.5625, 1.5703] at 0.08 m.)
+    ASSERT_TRUE(sl.wall_converged());
+    EXPECT_GE(sl.F_wall, sl.F_lower);
+    EXPECT_LE(sl.F_wall, sl.F);
+    EXPECT_NEAR(sl.F_wall, newton.collapse.factor_of_safety(),
+                5e-3 * newton.collapse.factor_of_safety());
 
     CollapseSettings by_limit;
     by_limit.search_by_static_limit = true;
     const Opened fast = open_at(shallow_bin(250.0), B, by_limit);
     ASSERT_TRUE(fast.collapse.by_static_limit);
-    EXPECT_NEAR(fast.collapse.F_hi, sl.F, 1e-6 * sl.F);
-    EXPECT_NEAR(fast.collapse.F_lo, sl.F_lower, 1e-6 * sl.F);
+    EXPECT_NEAR(fast.collapse.F_hi, sl.F_wall, 1e-6 * sl.F);
+    EXPECT_NEAR(fast.collapse.F_lo, sl.F_wall, 1e-6 * sl.F);
     EXPECT_EQ(fast.collapse.stands, newton.collapse.stands);
     EXPECT_EQ(collapse_verdict(fast.collapse).outcome, collapse_verdict(newton.collapse).outcome);
     if (!fast.collapse.stands)

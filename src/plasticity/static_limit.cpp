@@ -54,6 +54,16 @@ constexpr double kKktExact = 1e-13;
 /// alone as the criterion the slope's kept iterates still had a dual
 /// residual of 0.87, and its programs took more iterations warm than cold.
 constexpr double kWarmStartGap = 0.1;
+/// The non-dilating wall's fixed point moves t_n this fraction of the way
+/// to the last solution's. Case 1, M1: F from the associated wall's 0.8152
+/// goes 0.8065, 0.8177, 0.8129, 0.8131 undamped (4 steps to 2e-3), 0.8094,
+/// 0.8146, 0.8148 with 0.7 (3 steps). Carried on, both wander in [0.8133,
+/// 0.8148]: t_n is not unique where the wall does not slip, so F is a
+/// fixed point to about 0.2 %, not to the secant's 1e-4.
+constexpr double kWallRelaxation = 0.7;
+/// Programs of the fixed point before it may stop: its first t_n is the
+/// associated wall's, which the first two steps move most.
+constexpr int kWallMinSteps = 3;
 
 /// Row-major 2D view for Expression::eval.
 struct Table
@@ -396,8 +406,9 @@ private:
   // --- the program: the reduced strength per point h_p = (2 c cos(phi) /
   // S, 0, 0) and sin(phi); the wall's linear cones G_w t + s = h_w
   std::vector<double> h0, sp;
-  double mu = 0, aw = 0;
-  double Gw[3][2] = {}, hw[3] = {};
+  double Gw[3][2] = {};
+  std::vector<double> hw;      // per wall point and linear cone
+  std::vector<double>& wall_normal;  // StaticLimit's: t_n of the solution
   double f_norm = 0, h_norm = 0;
   std::vector<double> point4;  // the point stresses' coefficient
   Table strain_values;         // e4 at the points (strain())
@@ -430,7 +441,7 @@ StaticLimit::Program::Program(StaticLimit& limit, double F)
       _mechanism(limit._mechanism), warm(limit._warm), w(*limit._work), cells(limit._body.cells),
       npts(limit._npts), N(limit._weights.size()), K(limit._wall.size()), nv(limit._wall_vars),
       nc(limit._wall_cones), comm(limit._body.V->mesh()->comm()), h0(N), sp(N),
-      point4(std::size_t(_local_cells) * npts * 4, 0.0),
+      hw(nc * K, 0.0), wall_normal(limit._wall_normal), point4(std::size_t(_local_cells) * npts * 4, 0.0),
       strain_values{std::vector<double>(cells.size() * npts * 4), std::size_t(npts) * 4},
       ksp(limit._solver.ksp()),
       held(w.f.array().size(), 0), e_y(3 * N), r_d(3 * N), r_g(3 * N), wr_y(nv * K),
@@ -453,12 +464,16 @@ StaticLimit::Program::Program(StaticLimit& limit, double F)
     }
   }
   // -t_n >= 0, and with friction or adhesion a_w - mu t_n -+ t_t >= 0 (the
-  // wall's strength is not reduced).
-  mu = _body.wall_friction;
-  aw = _body.wall_adhesion / _S;
+  // wall's strength is not reduced); on the Tresca wall of the non-dilating
+  // fixed point g_k -+ t_t >= 0 with g_k = a_w - mu t_n^k at each point.
+  const bool tresca = !limit._slip_bound.empty();
+  const double mu = tresca ? 0.0 : _body.wall_friction;
   const double G[3][2] = {{1, 0}, {mu, 1}, {mu, -1}};
   std::copy(&G[0][0], &G[0][0] + 6, &Gw[0][0]);
-  hw[1] = hw[2] = aw;
+  if (nc == 3)
+    for (std::size_t k = 0; k < K; ++k)
+      hw[nc * k + 1] = hw[nc * k + 2]
+          = (tresca ? limit._slip_bound[k] : _body.wall_adhesion) / _S;
   // f / S on the free dofs.
   std::transform(_body.load.begin(), _body.load.end(), w.f.mutable_array().begin(),
                  [&](double x) { return x / _S; });
@@ -466,7 +481,7 @@ StaticLimit::Program::Program(StaticLimit& limit, double F)
   f_norm = dl::la::norm(w.f);
   h_norm = std::sqrt(sum_over_ranks(
       comm, std::inner_product(h0.begin(), h0.end(), h0.begin(), 0.0)
-                + K * (hw[1] * hw[1] + hw[2] * hw[2]) * (nc == 3)));
+                + std::inner_product(hw.begin(), hw.end(), hw.begin(), 0.0)));
   for (std::int32_t d : _support_dofs)
     held[d] = 1;
 }
@@ -600,7 +615,7 @@ void StaticLimit::Program::start(bool warm_start)
   for (std::size_t k = 0; k < K; ++k)
     for (int i = 0; i < nc; ++i)
     {
-      sw[nc * k + i] = std::max(hw[i], 1e-2 * h_mean);
+      sw[nc * k + i] = std::max(hw[nc * k + i], 1e-2 * h_mean);
       zw[nc * k + i] = _wall[k].w * std::sqrt(area) / area;
     }
   std::fill(w.y.mutable_array().begin(), w.y.mutable_array().end(), 0.0);
@@ -654,10 +669,10 @@ void StaticLimit::Program::measure()
       double gt = 0;
       for (int j = 0; j < nv; ++j)
         gt += Gw[i][j] * tw[nv * k + j];
-      r_gw[nc * k + i] = gt + sw[nc * k + i] - hw[i];
+      r_gw[nc * k + i] = gt + sw[nc * k + i] - hw[nc * k + i];
       rg2 += r_gw[nc * k + i] * r_gw[nc * k + i];
       gap += sw[nc * k + i] * zw[nc * k + i];
-      hz += hw[i] * zw[nc * k + i];
+      hz += hw[nc * k + i] * zw[nc * k + i];
     }
   }
   rd_lambda = -1 - dl::la::inner_product(w.f, w.y);
@@ -1204,7 +1219,11 @@ ConeProgramResult StaticLimit::Program::solve(const ConeProgramSettings& setting
   if (!result.optimal and result.message.empty())
     result.message = fmt::format("not optimal after {} interior-point iterations",
                                  result.iterations);
-  // The mechanism: v = -y, so that f(v) = 1 (the weight does work on it).
+  // The mechanism: v = -y, so that f(v) = 1 (the weight does work on it);
+  // the wall's normal traction (Pa) for the non-dilating fixed point.
+  wall_normal.resize(K);
+  for (std::size_t k = 0; k < K; ++k)
+    wall_normal[k] = tw[nv * k] * _S;
   {
     auto m = _mechanism->x()->mutable_array();
     auto ya = w.y.array();
@@ -1224,6 +1243,36 @@ ConeProgramResult StaticLimit::load_factor(double F, const ConeProgramSettings& 
 }
 
 
+double StaticLimit::lambda_at(double& F, const ConeProgramSettings& settings,
+                              StrengthReductionResult& r)
+{
+  // Every program after the first starts warm, from the last one's iterate.
+  // A program whose end game fails is solved again from the cold start on a
+  // more central path (shorter steps), and then, as the secant needs lambda
+  // near the F it asks for, not at it, 1 % further on.
+  ConeProgramSettings central = settings;
+  central.step_fraction = std::min(settings.step_fraction, 0.9);
+  central.max_iterations = 2 * settings.max_iterations;
+  central.warm_start = false;
+  ConeProgramResult c;
+  for (int attempt = 0; attempt < 3; ++attempt)
+  {
+    if (attempt == 2)
+      F *= 1.01;
+    ConeProgramSettings first = settings;
+    first.warm_start = _warm.valid;
+    c = load_factor(F, attempt == 0 ? first : central);
+    ++r.programs;
+    r.iterations += c.iterations;
+    if (c.optimal)
+      break;
+  }
+  if (!c.optimal)
+    throw std::runtime_error(fmt::format("the static limit at F = {:.5f}: {}", F, c.message));
+  r.history.emplace_back(F, c.lambda);
+  return c.lambda;
+}
+
 StrengthReductionResult StaticLimit::factor_of_safety(double tol,
                                                       const ConeProgramSettings& settings,
                                                       double F_start)
@@ -1232,55 +1281,81 @@ StrengthReductionResult StaticLimit::factor_of_safety(double tol,
     throw std::invalid_argument("StaticLimit::factor_of_safety: the first F must be positive");
   StrengthReductionResult r;
   const auto start = std::chrono::steady_clock::now();
-  // Every program after the first starts warm, from the last one's iterate.
-  // A program whose end game fails is solved again from the cold start on a
-  // more central path (shorter steps), and then, as the secant needs lambda
-  // near the F it asks for, not at it, 1 % further on.
-  auto lambda_at = [&](double& F)
+  auto done = [&](double F, bool converged)
   {
-    ConeProgramSettings central = settings;
-    central.step_fraction = std::min(settings.step_fraction, 0.9);
-    central.max_iterations = 2 * settings.max_iterations;
-    central.warm_start = false;
-    ConeProgramResult c;
-    for (int attempt = 0; attempt < 3; ++attempt)
-    {
-      if (attempt == 2)
-        F *= 1.01;
-      ConeProgramSettings first = settings;
-      first.warm_start = r.programs > 0;
-      c = load_factor(F, attempt == 0 ? first : central);
-      ++r.programs;
-      r.iterations += c.iterations;
-      if (c.optimal)
-        break;
-    }
-    if (!c.optimal)
-      throw std::runtime_error(fmt::format("the static limit at F = {:.5f}: {}", F, c.message));
-    r.history.emplace_back(F, c.lambda);
-    return c.lambda;
-  };
-  // lambda falls with F; log lambda against log F is nearly linear.
-  double F0 = F_start, l0 = lambda_at(F0);
-  if (std::abs(l0 - 1) < tol)
-  {
-    r.F = F0;
-    r.converged = true;
+    r.F = F;
+    r.converged = converged;
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return r;
-  }
-  double F1 = F0 * std::pow(l0, 0.7), l1 = lambda_at(F1);
+  };
+  // lambda falls with F; log lambda against log F is nearly linear.
+  double F0 = F_start, l0 = lambda_at(F0, settings, r);
+  if (std::abs(l0 - 1) < tol)
+    return done(F0, true);
+  double F1 = F0 * std::pow(l0, -1 / _slope), l1 = lambda_at(F1, settings, r);
   for (int i = 0; i < 12 and !(std::abs(l1 - 1) < tol); ++i)
   {
-    const double slope = (std::log(l1) - std::log(l0)) / (std::log(F1) - std::log(F0));
-    const double F2 = std::exp(std::log(F1) - std::log(l1) / slope);
+    _slope = (std::log(l1) - std::log(l0)) / (std::log(F1) - std::log(F0));
+    const double F2 = std::exp(std::log(F1) - std::log(l1) / _slope);
     F0 = F1;
     l0 = l1;
     F1 = F2;
-    l1 = lambda_at(F1);
+    l1 = lambda_at(F1, settings, r);
   }
-  r.F = F1;
-  r.converged = std::abs(l1 - 1) < tol;
+  if (F1 != F0 and l1 > 0 and l0 > 0)
+    _slope = (std::log(l1) - std::log(l0)) / (std::log(F1) - std::log(F0));
+  return done(F1, std::abs(l1 - 1) < tol);
+}
+
+StrengthReductionResult StaticLimit::factor_of_safety_non_dilating_wall(
+    const ConeProgramSettings& settings, double F_start, double F_tol, int max_programs)
+{
+  StrengthReductionResult r;
+  if (_wall_vars < 2)  // frictionless (or no walls): nothing to fix
+    return factor_of_safety(F_tol, settings, F_start);
+  const auto start = std::chrono::steady_clock::now();
+  const double mu = _body.wall_friction, aw = _body.wall_adhesion;
+  std::vector<double> tn = _wall_normal;
+  tn.resize(_wall.size(), 0.0);
+  // One program per step: the Tresca wall from the last t_n, then F moved
+  // along lambda's slope in log-log (the last secant's: the wall's new bound
+  // moves lambda too, so a secant through two steps would mix the two).
+  double F = F_start;
+  // Each program starts cold: the wall's new bound spoils a warm start (case
+  // 1, M2: 96-100 iterations instead of 31, from the associated search's
+  // iterate; 49 from the fixed point's first). The gap to 1e-4: F is a
+  // fixed point to 2e-3 (114 iterations instead of 127, F the same to 5e-5).
+  ConeProgramSettings cold = settings;
+  cold.gap_tolerance = std::max(settings.gap_tolerance, 1e-4);
+  try
+  {
+    for (int k = 0; k < max_programs; ++k)
+    {
+      _slip_bound.resize(_wall.size());
+      for (std::size_t i = 0; i < _wall.size(); ++i)
+        _slip_bound[i] = aw + mu * std::max(0.0, -tn[i]);
+      _warm.valid = false;
+      const double lambda = lambda_at(F, cold, r);
+      for (std::size_t i = 0; i < tn.size(); ++i)
+        tn[i] += kWallRelaxation * (_wall_normal[i] - tn[i]);
+      r.wall_steps = k + 1;
+      r.wall_history.push_back(F);
+      const double next = F * std::pow(lambda, -1 / _slope);
+      if (k >= kWallMinSteps - 1 and std::abs(next - F) <= F_tol * F)
+      {
+        r.converged = true;
+        break;
+      }
+      F = next;
+    }
+  }
+  catch (...)
+  {
+    _slip_bound.clear();
+    throw;
+  }
+  _slip_bound.clear();
+  r.F = F;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
 }

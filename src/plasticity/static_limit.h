@@ -128,6 +128,10 @@ struct StrengthReductionResult
   int iterations = 0;      // interior-point iterations over them
   double seconds = 0;
   std::vector<std::pair<double, double>> history;  // (F, lambda(F))
+  /// The non-dilating wall's fixed point: its steps (each a secant in F)
+  /// and F after each.
+  int wall_steps = 0;
+  std::vector<double> wall_history;
 };
 
 class StaticLimit
@@ -154,6 +158,22 @@ public:
                                            const ConeProgramSettings& settings = {},
                                            double F_start = 1);
 
+  /// F for the non-dilating Coulomb wall, the FE's Nitsche wall: it slips
+  /// where |t_t| = a_w - mu t_n, along the wall only. That law is not a
+  /// cone program's (its slip is not normal to its cone, which would open
+  /// the wall by mu |slip|), so F is found by a fixed point on the wall's
+  /// normal traction: each step is one cone program with the Tresca wall
+  /// |t_t| <= a_w - mu t_n^k (t_n^k relaxed towards the last program's),
+  /// whose slip is tangential, and F then moves along lambda's last secant
+  /// slope to lambda = 1. It stops where that move is at most F_tol
+  /// (relative). The first t_n is this object's last program's (call
+  /// factor_of_safety first: the associated wall's), or 0. At the fixed
+  /// point the stress field satisfies the Coulomb wall, so F lies in the
+  /// bracket [adhesion alone, associated friction].
+  StrengthReductionResult factor_of_safety_non_dilating_wall(
+      const ConeProgramSettings& settings = {}, double F_start = 1, double F_tol = 2e-3,
+      int max_programs = 12);
+
   /// The collapse mechanism of the last cone program: the velocity field
   /// (its dual) with f(v) = 1, zero where the body stands still.
   std::shared_ptr<dolfinx::fem::Function<T>> mechanism() const { return _mechanism; }
@@ -163,6 +183,9 @@ public:
 private:
   class Workspace;
   class Program;  // one cone program (static_limit.cpp)
+  /// lambda(F), with a cold retry where a warm program fails (F may move
+  /// 1 % on); counted in r.
+  double lambda_at(double& F, const ConeProgramSettings& settings, StrengthReductionResult& r);
   /// A program's iterate kept for the next program's warm start.
   struct Iterate
   {
@@ -188,6 +211,12 @@ private:
   int _wall_vars = 0, _wall_cones = 0;  // per wall point: (t_n[, t_t]); linear cones
   std::vector<std::int32_t> _support_dofs;  // owned and ghost dofs held
   std::shared_ptr<dolfinx::fem::Function<T>> _mechanism;
+  /// The Tresca wall's bound a_w - mu t_n^k per wall point (Pa) while the
+  /// non-dilating fixed point runs (else empty: the Coulomb cone), and t_n
+  /// of the last program's solution (Pa).
+  std::vector<double> _slip_bound, _wall_normal;
+  /// d log lambda / d log F of the last secant (a first guess before one).
+  double _slope = -1 / 0.7;
   std::unique_ptr<Workspace> _work;
   Iterate _warm;
 };

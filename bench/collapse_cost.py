@@ -7,12 +7,14 @@ solved by the driver's interior point, src/plasticity/static_limit.h).
 
 The Newton search reports F to its bracket (0.5 %); the static limit the
 discrete limit itself where the walls make it the FE's problem, and for the
-case's non-dilating Coulomb wall the bracket [adhesion alone, friction]
-that holds the limit (docs/numerics.md, "The static limit in the driver").
-The static limit also after a fill in one layer instead of ten
-(cases/case1_collapse_quick.toml): with Jenike's flow consolidation it
-needs of the fill only the density. One core, one run at a time, the
-ratio against the Newton search on the same mesh.
+case's non-dilating Coulomb wall its F by the fixed point on the wall's
+normal traction, with the bracket [adhesion alone, associated friction]
+that holds it (docs/numerics.md, "The static limit in the driver"). The
+static limit also after a fill in one layer instead of ten, with and
+without the bracket's lower end (cases/case1_collapse_quick.toml is the
+last): with Jenike's flow consolidation it needs of the fill only the
+density. One core, one run at a time, the ratio against the Newton search
+on the same mesh.
 
     /usr/bin/python3 bench/collapse_cost.py [--hopper build/hopper] [--meshes M1 M2]
         [--runs DIR]
@@ -34,14 +36,18 @@ MESHES = {"M1": (0.04, 0.01), "M2": (0.02, 0.005), "M3": (0.01, 0.0025)}
 # (search, filling layers): the case's 10 layers, and the static limit after
 # a fill in one layer (cases/case1_collapse_quick.toml: the static limit
 # needs only the filled density, as the consolidation is Jenike's flow state)
-CONFIGS = [("newton", 10), ("static_limit", 10), ("static_limit", 1)]
+# (and whether the static limit computes the bracket's lower end)
+CONFIGS = [("newton", 10, True), ("static_limit", 10, True), ("static_limit", 1, True),
+           ("static_limit", 1, False)]
 
 
-def run(hopper, runs, mesh, search, layers):
+def run(hopper, runs, mesh, search, layers, bracket):
     bulk, fine = MESHES[mesh]
-    out = runs / f"{mesh}_{search}_{layers}"
-    toml = runs / f"{mesh}_{search}_{layers}.toml"
+    name = f"{mesh}_{search}_{layers}" + ("" if bracket else "_nobracket")
+    out = runs / name
+    toml = runs / f"{name}.toml"
     toml.write_text(f'base = "{CASE}"\n[opening]\nmax_rounds = 1\nsearch = "{search}"\n'
+                    f"static_limit_bracket = {'true' if bracket else 'false'}\n"
                     f"[filling]\nlayers = {layers}\n"
                     f"[mesh]\nsize_bulk = {bulk}\nsize_outlet = {fine}\n"
                     f"size_transition = {fine}\n[output]\nplots = false\n")
@@ -56,7 +62,8 @@ def run(hopper, runs, mesh, search, layers):
     sl = c["static_limit"]
     static_s = sl["seconds"] if sl["computed"] else 0.0
     collapse_s = c["gate_release_seconds"] + c["search_seconds"] + static_s
-    return {"mesh": mesh, "search": search, "layers": layers, "dofs": s["mesh"].get("dofs", ""),
+    return {"mesh": mesh, "search": search, "layers": layers, "bracket": bracket,
+            "dofs": s["mesh"].get("dofs", ""),
             "seconds": round(wall, 1),
             "fill_s": round(s["seconds"] - collapse_s, 1),
             "gate_release_s": round(c["gate_release_seconds"], 1),
@@ -68,6 +75,9 @@ def run(hopper, runs, mesh, search, layers):
             "static_F_lower": round(sl["factor_of_safety_lower"], 4)
             if sl.get("factor_of_safety_lower") is not None else "",
             "static_F": round(sl["factor_of_safety"], 4) if sl["computed"] else "",
+            "static_F_wall": round(sl["factor_of_safety_non_dilating_wall"], 4)
+            if sl.get("factor_of_safety_non_dilating_wall") is not None else "",
+            "wall_programs": sl.get("non_dilating_wall_steps", 0),
             "verdict": s["verdict"]["outcome"],
             "dome_mm": round(1e3 * c["mechanism"].get("height", float("nan")), 0)}
 
@@ -82,8 +92,8 @@ def main():
     runs.mkdir(parents=True, exist_ok=True)
     rows = []
     for mesh in args.meshes:
-        for search, layers in CONFIGS:
-            r = run(args.hopper, runs, mesh, search, layers)
+        for search, layers, bracket in CONFIGS:
+            r = run(args.hopper, runs, mesh, search, layers, bracket)
             print(r, flush=True)
             rows.append(r)
     for r in rows:
@@ -96,21 +106,26 @@ def main():
         w.writerows(rows)
     lines = ["# Case 1's first round end to end: Newton search against the static limit",
              "", "`/usr/bin/python3 bench/collapse_cost.py` (one core, one run at a time; "
-             "cases/case1_collapse.toml with `max_rounds = 1`; layers: the fill's). F: the search's bracket, "
-             "or the static limit's (the non-dilating wall's limit lies in [adhesion alone, "
-             "friction]). Fill: the run's time outside the opening.", "",
-             "| mesh | search | layers | run s | x Newton | fill s | gate release s | Newton search s | "
-             "static limit s | Newton solves | cone programs (IP iterations) | F | "
-             "static bracket | verdict | dome mm |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "cases/case1_collapse.toml with `max_rounds = 1`; layers: the fill's; bracket: the "
+             "static limit's lower end computed). F: the Newton search's bracket, or the static "
+             "limit's F for the non-dilating wall (the fixed point on its normal traction, of "
+             "wall programs; to 0.2 %). Static bracket: [adhesion alone, associated friction], "
+             "which holds it. Fill: the run's time outside the opening.", "",
+             "| mesh | search | layers | bracket | run s | x Newton | fill s | gate release s | "
+             "Newton search s | static limit s | Newton solves | cone programs (IP iterations) | "
+             "wall programs | F | static bracket | verdict | dome mm |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        F = (f"[{r['F_lo']:.4f}, {r['F_hi']:.4f}]")
+        F = (f"[{r['F_lo']:.4f}, {r['F_hi']:.4f}]" if r["F_lo"] != r["F_hi"]
+             else f"{r['F_lo']:.4f}")
         bracket = (f"[{r['static_F_lower']}, {r['static_F']}]" if r["static_F_lower"] != ""
-                   else str(r["static_F"]))
-        lines.append(f"| {r['mesh']} | {r['search']} | {r['layers']} | {r['seconds']} | {r['x_newton']} | "
+                   else f"(, {r['static_F']}]")
+        lines.append(f"| {r['mesh']} | {r['search']} | {r['layers']} | "
+                     f"{'yes' if r['bracket'] else 'no'} | {r['seconds']} | {r['x_newton']} | "
                      f"{r['fill_s']} | {r['gate_release_s']} | {r['search_s']} | "
                      f"{r['static_limit_s']} | {r['newton_solves']} | {r['cone_programs']} "
-                     f"({r['interior_point_iterations']}) | {F} | {bracket} | {r['verdict']} | "
+                     f"({r['interior_point_iterations']}) | {r['wall_programs']} | {F} | {bracket} | "
+                     f"{r['verdict']} | "
                      f"{r['dome_mm']:.0f} |")
     (RESULTS / "collapse_cost.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -234,7 +234,7 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose, bool
         r.F_wall = std::min(nd.F, r.F);
         r.mechanism = copy(*limit.mechanism());
       }
-      if (bracket or !r.wall_converged())
+      if (bracket or !r.wall_immaterial())
       {
         plasticity::StaticLimit adhesion(model.limit_body(false), cohesion, phi, 0.0, solver);
         const plasticity::StrengthReductionResult lo = adhesion.factor_of_safety(
@@ -302,14 +302,14 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   const auto t0 = std::chrono::steady_clock::now(); // the gate release's time, without it
   const StaticLimitCheck& sl = A.static_limit;
   if (settings.search_by_static_limit and sl.computed
-      and (!sl.bracket() or sl.wall_converged() or sl.F < 1.0 or sl.F_lower > 1.0))
+      and (!sl.bracket() or sl.wall_immaterial() or sl.F < 1.0 or sl.F_lower > 1.0))
   {
     // The discrete limit decides: F itself where the program is the FE's
-    // (fixed walls, associated slip) or the non-dilating wall's fixed point
-    // converged, else the verdict from the bracket.
+    // (fixed walls, associated slip) or the non-dilating wall's dilatancy
+    // does not matter, else the verdict from the bracket.
     A.by_static_limit = true;
-    A.F_lo = sl.wall_converged() ? sl.F_wall : sl.bracket() ? sl.F_lower : sl.F;
-    A.F_hi = sl.wall_converged() ? sl.F_wall : sl.F;
+    A.F_lo = sl.wall_immaterial() ? sl.F_wall : sl.bracket() ? sl.F_lower : sl.F;
+    A.F_hi = sl.wall_immaterial() ? sl.F_wall : sl.F;
     A.search.lo = A.F_lo;
     A.search.hi = A.F_hi;
     A.search.confirmed = true;

@@ -115,11 +115,16 @@ struct StaticLimitCheck
   bool bracket() const { return std::isfinite(F_lower); }
   /// The non-dilating Coulomb wall's own F, by the fixed point on its
   /// normal traction (NAN where it did not converge, or the wall is not
-  /// one): inside the bracket.
+  /// one): inside the bracket. A collapse solution of the non-dilating
+  /// problem, not a bound: the search's path can find a lower one.
   double F_wall = NAN;
-  int wall_steps = 0;                // the fixed point's steps
-  std::vector<double> wall_history;  // F after each
+  int wall_steps = 0;                // the fixed point's programs
+  std::vector<double> wall_history;  // F of each
   bool wall_converged() const { return std::isfinite(F_wall); }
+  /// The wall's dilatancy does not matter: its fixed point's F within
+  /// kWallImmaterial of the associated wall's (the mechanism hardly slips
+  /// along the wall). Then F is the wall's F, whatever the path.
+  bool wall_immaterial() const;
   int programs = 0, iterations = 0;
   double seconds = 0;
   std::string note;        // why it was not computed, or what it does not cover
@@ -128,6 +133,19 @@ struct StaticLimitCheck
   /// wall's associated friction: the mechanism of the discrete limit.
   std::shared_ptr<dolfinx::fem::Function<T>> mechanism;
 };
+
+/// The non-dilating wall's F is taken for F where it is within this
+/// fraction of the associated wall's (StaticLimitCheck::wall_immaterial).
+/// Case 1 (flow consolidation) 0.05 %, the shallow bin 0.005 %: there the
+/// Newton search agrees to 0.1-1.9 %; case 1 with filling consolidation,
+/// whose mechanism slides along the wall, 4.7 %, and the search's F is 4.3 %
+/// below the fixed point's (docs/numerics.md).
+constexpr double kWallImmaterial = 0.01;
+
+inline bool StaticLimitCheck::wall_immaterial() const
+{
+  return wall_converged() and F_wall >= (1 - kWallImmaterial) * F;
+}
 
 /// A cell tears when at least this fraction of its points is on the
 /// tension cut-off: most of it, not a corner (one of P2's three points is

@@ -314,7 +314,7 @@ void print_report(MPI_Comm comm, const RunResult& r,
       fmt::print("  opening (collapse analysis): {}; factor of safety F = {:.3f} by the static "
                  "limit (no load steps, no Newton{})\n",
                  a.stands ? "STANDS over the outlet" : "COLLAPSES", a.F_lo,
-                 a.static_limit.wall_converged()
+                 a.static_limit.wall_immaterial()
                      ? "; the wall slips without dilating: a fixed point on its normal traction"
                      : "");
     else
@@ -328,23 +328,33 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "Newton) brackets F: [{:.3f}, {:.3f}], the wall's adhesion alone and its "
                  "friction (the wall slips without dilating; {} cone programs, {:.1f} s)\n",
                  sl.F_lower, sl.F, sl.programs, sl.seconds);
-    if (sl.computed and sl.bracket())
-      fmt::print("    and the non-dilating wall itself (a fixed point on its normal traction, {} "
-                 "cone programs): {}\n",
-                 sl.wall_steps,
-                 sl.wall_converged() ? fmt::format("F = {:.3f}, to 0.2 %", sl.F_wall)
-                                     : std::string("did not converge"));
-    else if (sl.computed and sl.wall_converged())
+    else if (sl.computed and sl.wall_steps > 0)
       fmt::print("    the static limit of the same cells (a cone program: no load steps, no "
-                 "Newton): F = {:.3f} for the wall slipping without dilating (a fixed point on "
-                 "its normal traction, to 0.2 %), {:.3f} with its associated friction ({} cone "
-                 "programs, {:.1f} s; [opening] static_limit_bracket = false: no lower end)\n",
-                 sl.F_wall, sl.F, sl.programs, sl.seconds);
+                 "Newton): F <= {:.3f}, the wall's friction made associated ({} cone programs, "
+                 "{:.1f} s; no lower end: [opening] static_limit_bracket = false)\n",
+                 sl.F, sl.programs, sl.seconds);
     else if (sl.computed)
       fmt::print("    the static limit of the same cells (a cone program: no load steps, no "
                  "Newton): F = {:.3f}, the limit the search approaches from below ({} cone "
                  "programs, {:.1f} s)\n",
                  sl.F, sl.programs, sl.seconds);
+    if (sl.computed and sl.wall_steps > 0)
+    {
+      const auto last = sl.wall_history.end() - std::min<std::ptrdiff_t>(3, sl.wall_history.size());
+      const auto [lo, hi] = std::minmax_element(last, sl.wall_history.end());
+      fmt::print("    and the wall slipping without dilating (a fixed point on its normal "
+                 "traction, {} cone programs, the last F {:.3f}-{:.3f}): {}\n",
+                 sl.wall_steps, *lo, *hi,
+                 !sl.wall_converged() ? std::string("did not converge")
+                 : sl.wall_immaterial()
+                     ? fmt::format("F = {:.3f}, within {:.0f} % of the associated wall's: its "
+                                   "dilatancy does not matter",
+                                   sl.F_wall, 100 * kWallImmaterial)
+                     : fmt::format("F = {:.3f}, {:.1f} % below the associated wall's: a "
+                                   "collapse of the non-dilating wall, not taken for F (the "
+                                   "load path can find a lower one)",
+                                   sl.F_wall, 100 * (1 - sl.F_wall / sl.F)));
+    }
     if (!sl.note.empty())
       fmt::print("    the static limit: {}\n", sl.note);
     // The line above is the last round's; the ones before it collapsed.

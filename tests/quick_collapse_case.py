@@ -7,7 +7,10 @@ associated wall's above it) where the ten put them (to 1 %: measured
 0.2-0.3 % on this mesh and on 20/5 mm), or the case's claim that the
 static limit needs of the fill only its density is wrong. The ten layers'
 F must lie in their bracket [adhesion alone, associated friction], and the
-quick case's F must be the one it reports.
+quick case's F must be the one it reports. With filling consolidation,
+whose mechanism slides along the wall, the wall's fixed point must lie
+well below the associated wall's (4.2 % measured) and must not be taken
+for F: the static search reports the bracket there.
 
     /usr/bin/python3 tests/quick_collapse_case.py --hopper build/hopper --runs DIR
 """
@@ -58,7 +61,8 @@ def main():
                 continue
             ratio = q[key] / t[key]
             print(f"{key}: one layer {q[key]:.4f}, ten {t[key]:.4f} (ratio {ratio:.4f})")
-            if abs(ratio - 1) > 0.01:
+            # The wall's F is a fixed point to its tolerance, 0.5 %, on each side.
+            if abs(ratio - 1) > (0.01 if key == "factor_of_safety" else 0.015):
                 failures.append(f"{key}: {q[key]:.4f} against {t[key]:.4f}")
         F, lo, hi = (t.get("factor_of_safety_non_dilating_wall"), t.get("factor_of_safety_lower"),
                      t.get("factor_of_safety"))
@@ -69,6 +73,22 @@ def main():
                 or abs(reported - q["factor_of_safety_non_dilating_wall"]) > 1e-9:
             failures.append(f"the quick case reports F = {reported}, not the wall's "
                             f"{q.get('factor_of_safety_non_dilating_wall')}")
+        fill = run(args.hopper, runs, "filling_consolidation",
+                   f'base = "{ROOT / "cases" / "case1_collapse.toml"}"\n'
+                   '[opening]\nmax_rounds = 1\nsearch = "static_limit"\n'
+                   'consolidation = "filling"\n' + M1)
+        f = fill["opening"]["collapse"]
+        lo, hi, Fw = (f["static_limit"].get("factor_of_safety_lower"),
+                      f["static_limit"].get("factor_of_safety"),
+                      f["static_limit"].get("factor_of_safety_non_dilating_wall"))
+        print(f"filling consolidation: bracket [{lo}, {hi}], the wall's fixed point {Fw}, "
+              f"reported {f['bracket']}")
+        if None in (lo, hi, Fw) or not lo <= Fw <= 0.98 * hi:
+            failures.append(f"filling consolidation: the wall's F {Fw} not inside "
+                            f"[{lo}, 0.98 x {hi}]")
+        elif f["bracket"] != [lo, hi]:
+            failures.append(f"filling consolidation: reported {f['bracket']}, not the bracket "
+                            f"[{lo}, {hi}]")
     vq, vt = quick["verdict"]["outcome"], ten["verdict"]["outcome"]
     print(f"verdict: {vq} / {vt}")
     if vq != vt:

@@ -205,6 +205,7 @@ TEST(Arching, TheStaticLimitBracketsTheSearchAndDecidesTheSameVerdict)
     // (Measured: 0.6980 in the search's [0.6973, 0.6992] at 0.25 m; 1.5706
     // against [1.5625, 1.5703] at 0.08 m.)
     ASSERT_TRUE(sl.wall_converged());
+    EXPECT_TRUE(sl.wall_immaterial());
     EXPECT_GE(sl.F_wall, sl.F_lower);
     EXPECT_LE(sl.F_wall, sl.F);
     EXPECT_NEAR(sl.F_wall, newton.collapse.factor_of_safety(),

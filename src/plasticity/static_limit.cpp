@@ -55,11 +55,12 @@ constexpr double kKktExact = 1e-13;
 /// residual of 0.87, and its programs took more iterations warm than cold.
 constexpr double kWarmStartGap = 0.1;
 /// The non-dilating wall's fixed point moves t_n this fraction of the way
-/// to the last solution's. Case 1, M1: F from the associated wall's 0.8152
-/// goes 0.8065, 0.8177, 0.8129, 0.8131 undamped (4 steps to 2e-3), 0.8094,
-/// 0.8146, 0.8148 with 0.7 (3 steps). Carried on, both wander in [0.8133,
-/// 0.8148]: t_n is not unique where the wall does not slip, so F is a
-/// fixed point to about 0.2 %, not to the secant's 1e-4.
+/// to the last solution's. Case 1, M1, each step's secant converged: F
+/// from the associated wall's 0.8152 goes 0.8065, 0.8177, 0.8129, 0.8131
+/// undamped, 0.8094, 0.8146, 0.8148 with 0.7. Carried on, both wander in
+/// [0.8133, 0.8148]: t_n is not unique where the wall does not slip, so F
+/// is a fixed point to about 0.2 %, not to the secant's 1e-4 (and to 2 %
+/// with filling consolidation, whose mechanism slides along the wall).
 constexpr double kWallRelaxation = 0.7;
 /// Programs of the fixed point before it may stop: its first t_n is the
 /// associated wall's, which the first two steps move most.
@@ -1340,8 +1341,12 @@ StrengthReductionResult StaticLimit::factor_of_safety_non_dilating_wall(
         tn[i] += kWallRelaxation * (_wall_normal[i] - tn[i]);
       r.wall_steps = k + 1;
       r.wall_history.push_back(F);
+      // Converged where neither the wall's new bound (F against the last
+      // step's) nor lambda (F against the next) moves F by more than F_tol.
       const double next = F * std::pow(lambda, -1 / _slope);
-      if (k >= kWallMinSteps - 1 and std::abs(next - F) <= F_tol * F)
+      const double last = r.wall_history.size() > 1 ? r.wall_history.end()[-2] : F_start;
+      if (k >= kWallMinSteps - 1 and std::abs(next - F) <= F_tol * F
+          and std::abs(F - last) <= F_tol * F)
       {
         r.converged = true;
         break;

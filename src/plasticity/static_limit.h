@@ -165,13 +165,17 @@ public:
   /// normal traction: each step is one cone program with the Tresca wall
   /// |t_t| <= a_w - mu t_n^k (t_n^k relaxed towards the last program's),
   /// whose slip is tangential, and F then moves along lambda's last secant
-  /// slope to lambda = 1. It stops where that move is at most F_tol
-  /// (relative). The first t_n is this object's last program's (call
-  /// factor_of_safety first: the associated wall's), or 0. At the fixed
-  /// point the stress field satisfies the Coulomb wall, so F lies in the
-  /// bracket [adhesion alone, associated friction].
+  /// slope to lambda = 1. It stops where neither that move nor F's change
+  /// from the last program is more than F_tol (relative; the fixed point's
+  /// F wanders by 0.2 % where the wall hardly slips, by 2 % where the
+  /// mechanism slides along it). The first t_n is this object's last
+  /// program's (call factor_of_safety first: the associated wall's), or 0.
+  /// At the fixed point the stress field satisfies the Coulomb wall and the
+  /// mechanism its non-dilating slip: a collapse solution, inside the
+  /// bracket [adhesion alone, associated friction], but not a bound (a
+  /// non-associated problem can have several).
   StrengthReductionResult factor_of_safety_non_dilating_wall(
-      const ConeProgramSettings& settings = {}, double F_start = 1, double F_tol = 2e-3,
+      const ConeProgramSettings& settings = {}, double F_start = 1, double F_tol = 5e-3,
       int max_programs = 12);
 
   /// The collapse mechanism of the last cone program: the velocity field

@@ -193,8 +193,9 @@ TEST(ParallelFilling, DistributedPlasticFillingMatchesSerial)
 
 // The static limit (src/plasticity/static_limit.h) of a filled shallow bin
 // with the gate open: its cone program's points, wall points, dot products
-// and factorisation spread over the ranks give the same F and the same
-// bracket as on one (measured equal to 1e-15).
+// and factorisation spread over the ranks give the same F, the same
+// bracket and the same non-dilating wall's F as on one (measured equal to
+// 1e-15).
 TEST(ParallelFilling, StaticLimitOfTheFilledBinMatchesSerial)
 {
   REQUIRE_RANKS(2);
@@ -219,4 +220,9 @@ TEST(ParallelFilling, StaticLimitOfTheFilledBinMatchesSerial)
   EXPECT_NEAR(dist.F, serial.F, 1e-6 * serial.F);
   EXPECT_NEAR(dist.F_lower, serial.F_lower, 1e-6 * serial.F);
   EXPECT_LT(serial.F_lower, serial.F);
+  // The non-dilating wall's fixed point: its wall points' normal tractions
+  // stay on their ranks, so the same steps and the same F.
+  ASSERT_TRUE(serial.wall_converged());
+  EXPECT_EQ(dist.wall_steps, serial.wall_steps);
+  EXPECT_NEAR(dist.F_wall, serial.F_wall, 1e-6 * serial.F);
 }

@@ -5,7 +5,7 @@ self-weight arch B_arch = H(alpha) sigma_c / (rho g).
 
     python3 bench/arching.py [--hopper build/hopper] [--jobs 2] [--quick]
                              [--reuse] [--only TAG] [--report-only]
-                             [--newton-cap N]
+                             [--newton-cap N] [--search static_limit]
 
 The powder is case 1's flour with a uniform cohesion c (c1 = 0) and
 associated flow (psi = phi; see docs/model.md section 15 for why), filled in
@@ -34,6 +34,12 @@ cap per collapse step; F is a lower bound that rises with it) and keeps
 its runs and results apart: bench/runs/arching_capN, bench/results/
 arching_capN.* (bench/results/arching.md was measured at the earlier
 default of 40, arching_cap150.md at 150).
+--search static_limit finds F in every trial by the discrete static limit
+([opening] search = "static_limit", the first round only: no Newton where
+the wall's dilatancy does not matter or the bracket leaves out 1, else the
+Newton search), the second route to the same collapse; its runs and
+results go to bench/runs/arching_static, bench/results/arching_static.*,
+with B_crit beside the Newton search's of arching_cap150.csv.
 Writes bench/results/arching.md, arching.csv and arching.png (the picture
 needs matplotlib: run it with Debian's /usr/bin/python3).
 """
@@ -56,6 +62,7 @@ MESHES = {"M1": (0.040, 0.010), "M2": (0.020, 0.005), "M3": (0.010, 0.0025)}
 COHESIONS = (100.0, 250.0, 500.0)
 SHALLOW, FULL = 0.05, 1.41
 REUSE = False
+SEARCH = None      # --search: [opening] search of every run, else the case's (Newton)
 REPORT_ONLY = False
 NEWTON_CAP = None  # --newton-cap: [opening] newton_max_iterations, else the case's
 STEM = "arching"   # the results' file names (arching_capN with --newton-cap)
@@ -122,6 +129,7 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
         '[opening]\nenabled = true\nmodel = "collapse"\nflow_rule = "associated"\n'
         f'consolidation = "{consolidation}"\n'
         + (f"newton_max_iterations = {NEWTON_CAP}\n" if NEWTON_CAP else "")
+        + (f'search = "{SEARCH}"\nmax_rounds = 1\n' if SEARCH else "")
         + WALLS.get(walls, ""))
     if c is None:  # case 1's law: B_arch from the consolidation over the outlet
         B = 0.07 if consolidation == "flow" else 0.25
@@ -225,8 +233,11 @@ def plan(quick):
     jobs.append(("walls", 250.0, "M1", SHALLOW, 1.0, "filling", "phiw25"))
     jobs.append(("walls", 250.0, "M1", SHALLOW, 1.0, "filling", "fixed"))
     jobs.append(("overburden", 250.0, "M1", 0.005, 1.0))
-    # Case 1 with the shear tester's cohesion, both consolidation states.
-    for cons in ("flow", "filling"):
+    # Case 1 with the shear tester's cohesion, both consolidation states (by
+    # the static limit the flow state only: with filling consolidation the
+    # mechanism slides along the wall, the static limit gives a bracket, and
+    # near F = 1 the Newton search decides).
+    for cons in ("flow",) if SEARCH else ("flow", "filling"):
         for m in (["M1"] if quick else ["M1", "M2"]):
             jobs.append(("case 1", None, m, FULL, 1.0, cons))
     return jobs
@@ -255,6 +266,10 @@ def write_results(rows):
              "Two runs at a time on 2 cores (seconds are wall time of the trials). "
              + (f"Newton's cap per collapse step: {NEWTON_CAP} iterations "
                 "([opening] newton_max_iterations)." if NEWTON_CAP else
+                "F by the discrete static limit (`[opening] search = \"static_limit\"`, the "
+                "first round): the non-dilating wall's fixed point where its dilatancy does "
+                "not matter, else the bracket where it leaves out F = 1, else the Newton "
+                "search." if SEARCH else
                 "Newton's cap per collapse step: the case's [opening] newton_max_iterations.")
              + (" Rows marked (kept) were not re-run by the last invocation (`--only`): "
                 "they are the results file's." if any(r.get("carried") for r in rows) else ""),
@@ -309,8 +324,45 @@ def write_results(rows):
             f"{f(jb and 1e3 * jb, '.1f')} | {f(r['jenike_own_law_B_min'] and 1e3 * r['jenike_own_law_B_min'], '.1f')} | "
             f"{f(jb and r['B_crit'] / jb, '.2f')} | {r['trials']} | {r['seconds']:.0f}"
             f"{' (kept)' if r.get('carried') else ''} |")
+    if SEARCH:
+        lines += ["", "Case 1 with filling consolidation is left out: its mechanism slides along "
+                  "the wall, where the non-dilating wall's F is not taken from the static limit "
+                  "(docs/numerics.md, \"The non-dilating wall's own F\"), so near F = 1 the "
+                  "Newton search decides (arching_cap150.md)."]
+        lines += against_newton(rows)
     (RESULTS / f"{STEM}.md").write_text("\n".join(lines) + "\n")
     plot(rows)
+
+
+def against_newton(rows):
+    """The static limit's B_crit beside the Newton search's (arching_cap150.csv,
+    the same jobs at Newton's default cap of 150), with the trials' time."""
+    path = RESULTS / "arching_cap150.csv"
+    if not path.exists():
+        return ["", f"(no {path.name} to compare with)"]
+    newton = {}
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            if r["series"] and r["B_crit"]:
+                newton[(r["series"], r["c"], r["mesh"], r["straight"], r["E_factor"],
+                        r["consolidation"])] = (float(r["B_crit"]), float(r["seconds"]))
+    lines = ["", "## Against the Newton search (bench/results/arching_cap150.md, cap 150)", "",
+             "| series | c (Pa) | consolidation | mesh | straight (m) | E | B_crit static (mm) | "
+             "B_crit Newton (mm) | static / Newton | s static | s Newton |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "error" in r or not r.get("B_crit"):
+            continue
+        key = (r["series"], "" if r["c"] is None else str(r["c"]), r["mesh"], str(r["straight"]),
+               str(r["E_factor"]), r["consolidation"])
+        n = newton.get(key)
+        if n is None:
+            continue
+        lines.append(f"| {r['series']} | {'-' if r['c'] is None else format(r['c'], 'g')} | "
+                     f"{r['consolidation']} | {r['mesh']} | {r['straight']:g} | x{r['E_factor']:g} | "
+                     f"{1e3 * r['B_crit']:.1f} | {1e3 * n[0]:.1f} | {r['B_crit'] / n[0]:.3f} | "
+                     f"{r['seconds']:.0f} | {n[1]:.0f} |")
+    return lines
 
 
 def plot(rows):
@@ -336,7 +388,7 @@ def plot(rows):
     ax.axhline(1, color="k", lw=0.8)
     ax.set_xlabel("outlet width B (mm)")
     ax.set_ylabel("factor of safety F")
-    ax.set_title("F(B) of the collapse analysis"
+    ax.set_title("F(B) of the collapse analysis" + (", by the static limit" if SEARCH else "")
                  + (" (rows kept without their trials: not drawn)"
                     if any(r.get("carried") and "F_of_B" not in r for r in rows) else ""),
                  fontsize=9)
@@ -377,12 +429,20 @@ def main():
                     help="[opening] newton_max_iterations of every run (default: the "
                          "case's); runs in bench/runs/arching_capN, results in "
                          "bench/results/arching_capN.*")
+    ap.add_argument("--search", choices=["static_limit"], default=None,
+                    help="[opening] search of every run (first round only); runs in "
+                         "bench/runs/arching_static, results in bench/results/arching_static.*")
     a = ap.parse_args()
-    global REUSE, REPORT_ONLY, NEWTON_CAP, STEM, RUNS
+    global REUSE, REPORT_ONLY, NEWTON_CAP, STEM, RUNS, SEARCH
     REUSE = a.reuse
     REPORT_ONLY = a.report_only
+    if a.newton_cap and a.search:
+        ap.error("--newton-cap and --search: one at a time")
     if a.newton_cap:
         NEWTON_CAP, STEM = a.newton_cap, f"arching_cap{a.newton_cap}"
+        RUNS = RUNS.parent / STEM
+    if a.search:
+        SEARCH, STEM = a.search, "arching_static"
         RUNS = RUNS.parent / STEM
     jobs = plan(a.quick)
     carried = {}

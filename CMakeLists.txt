@@ -107,6 +107,7 @@ add_library(hopper_core STATIC
   src/plasticity/plastic_problem.cpp
   src/plasticity/limit_analysis.cpp
   src/plasticity/static_limit.cpp
+  src/plasticity/cone_program.cpp
   src/collapse.cpp
   src/arch_reference.cpp
   src/mechanism.cpp

@@ -186,7 +186,7 @@ public:
 
 private:
   class Workspace;
-  class Program;  // one cone program (static_limit.cpp)
+  class Program;  // one cone program (cone_program.h, cone_program.cpp)
   /// lambda(F), with a cold retry where a warm program fails (F may move
   /// 1 % on); counted in r.
   double lambda_at(double& F, const ConeProgramSettings& settings, StrengthReductionResult& r);

@@ -14,7 +14,11 @@ Charts:
   flow       cases/case1_collapse.toml (the shear tester's intercept fit,
              Jenike's flow consolidation): the FE against Jenike's B_min;
   filling    the same with the source's consolidation (the filling with the
-             gate closed).
+             gate closed);
+  flow_static  the flow chart's first round with F by the static limit
+             ([opening] search = "static_limit", max_rounds = 1): no Newton
+             where the wall's dilatancy does not matter, the second route to
+             the flow chart's F = 1 curve.
 Each writes bench/results/chart_<name>.{png,json,csv}; the runs stay in
 bench/runs/chart (not committed). Run it on a quiet machine: the chart's
 seconds are its run time.
@@ -47,6 +51,14 @@ max_rounds = 1
         widths="0.04,0.08,0.12,0.16,0.24", angles="20,30,40,50,60"),
     "flow": dict(
         case=f"""base = "{ROOT}/cases/case1_collapse.toml"
+""" + COARSE,
+        widths="0.02,0.04,0.08,0.12,0.16", angles="20,30,40,50,60"),
+    "flow_static": dict(
+        case=f"""base = "{ROOT}/cases/case1_collapse.toml"
+title = "case 1, flow consolidation, the first round by the static limit"
+[opening]
+search = "static_limit"
+max_rounds = 1
 """ + COARSE,
         widths="0.02,0.04,0.08,0.12,0.16", angles="20,30,40,50,60"),
     "filling": dict(

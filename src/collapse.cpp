@@ -859,6 +859,9 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                                                    : "Newton, load steps in F"},
                       {"gate_release_seconds", a.gate_release_seconds},
                       {"static_limit", to_json(a.static_limit)},
+                      {"search_short_of_static_limit",
+                       std::isfinite(a.search_shortfall()) ? nlohmann::json(a.search_shortfall())
+                                                           : nlohmann::json()},
                       {"search_seconds", a.search.seconds},
                       {"confirmed", a.search.confirmed},
                       {"confirmed_by_converged_path", a.search.confirmed_by_path},

@@ -125,6 +125,10 @@ struct StaticLimitCheck
   /// kWallImmaterial of the associated wall's (the mechanism hardly slips
   /// along the wall). Then F is the wall's F, whatever the path.
   bool wall_immaterial() const;
+  /// F where the program is the FE's own problem (fixed or frictionless
+  /// walls, the associated wall, or the non-dilating wall where its
+  /// dilatancy does not matter), else NAN.
+  double own_F() const;
   int programs = 0, iterations = 0;
   double seconds = 0;
   std::string note;        // why it was not computed, or what it does not cover
@@ -146,6 +150,18 @@ inline bool StaticLimitCheck::wall_immaterial() const
 {
   return wall_converged() and F_wall >= (1 - kWallImmaterial) * F;
 }
+
+inline double StaticLimitCheck::own_F() const
+{
+  return !computed ? NAN : !bracket() ? F : wall_immaterial() ? F_wall : NAN;
+}
+
+/// The Newton search is reported short of the static limit where its F is
+/// below the static limit's own by more than this. Elsewhere it falls 0-3 %
+/// short (case 1 at 80 mm: 1.0 % on M2, 2.7 % on M1; fixed walls 1.5 %);
+/// at narrow outlets a stall passes its collapse criterion (case 1 at
+/// 44.7 mm on M1: 3.4 %, the same at a cap of 2000; 40.5 mm on M2: 14 %).
+constexpr double kSearchShortfall = 0.03;
 
 /// A cell tears when at least this fraction of its points is on the
 /// tension cut-off: most of it, not a corner (one of P2's three points is
@@ -246,6 +262,16 @@ struct CollapseAnalysis
   /// equilibrium with the gate open at F_lo >= 1 shows that it stands (F is
   /// then at least F_lo), a confirmed mechanism below 1 that it collapses.
   bool verdict_determined() const { return determined() or stands or release_mechanism; }
+  /// 1 - F / (the static limit's own F) where the Newton search determined
+  /// F with associated flow and the static limit is the FE's own problem,
+  /// else NAN.
+  double search_shortfall() const
+  {
+    const double own = static_limit.own_F();
+    return by_static_limit or !associated or !determined() or below_range or !std::isfinite(own)
+               ? NAN
+               : 1 - factor_of_safety() / own;
+  }
 };
 
 /// From the filled, committed plastic state: open the gate and find F,

@@ -357,6 +357,11 @@ void print_report(MPI_Comm comm, const RunResult& r,
     }
     if (!sl.note.empty())
       fmt::print("    the static limit: {}\n", sl.note);
+    if (a.search_shortfall() > kSearchShortfall)
+      fmt::print("    the search stops {:.1f} % below the static limit's F = {:.3f}, more than the "
+                 "{:.0f} % it falls short elsewhere: a stall its collapse criterion took for a "
+                 "mechanism (docs/known_limits.md); F lies between the two\n",
+                 100 * a.search_shortfall(), sl.own_F(), 100 * kSearchShortfall);
     // The line above is the last round's; the ones before it collapsed.
     for (std::size_t k = 0; k < a.rounds_before.size(); ++k)
     {

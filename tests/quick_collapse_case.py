@@ -10,7 +10,9 @@ F must lie in their bracket [adhesion alone, associated friction], and the
 quick case's F must be the one it reports. With filling consolidation,
 whose mechanism slides along the wall, the wall's fixed point must lie
 well below the associated wall's (4.2 % measured) and must not be taken
-for F: the static search reports the bracket there.
+for F: the static search reports the bracket there. At a 44.7 mm outlet the
+Newton search stops more than 3 % below the static limit (4.7 % measured:
+a stall its criterion takes for a mechanism), and the run must say so.
 
     /usr/bin/python3 tests/quick_collapse_case.py --hopper build/hopper --runs DIR
 """
@@ -89,6 +91,13 @@ def main():
         elif f["bracket"] != [lo, hi]:
             failures.append(f"filling consolidation: reported {f['bracket']}, not the bracket "
                             f"[{lo}, {hi}]")
+        narrow = run(args.hopper, runs, "narrow_newton",
+                     f'base = "{ROOT / "cases" / "case1_collapse.toml"}"\n'
+                     '[geometry]\noutlet_width = 0.0447\n[opening]\nmax_rounds = 1\n' + M1)
+        short = narrow["opening"]["collapse"].get("search_short_of_static_limit")
+        print(f"44.7 mm, the Newton search short of the static limit by {short}")
+        if short is None or not 0.03 < short < 0.1:
+            failures.append(f"44.7 mm: the Newton search's shortfall {short}, not in (3 %, 10 %)")
     vq, vt = quick["verdict"]["outcome"], ten["verdict"]["outcome"]
     print(f"verdict: {vq} / {vt}")
     if vq != vt:

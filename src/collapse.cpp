@@ -223,8 +223,17 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose, bool
       // The non-dilating wall itself, by the fixed point on its normal
       // traction from the associated wall's; then the wall's adhesion
       // alone, the bracket's lower end, from there.
-      const plasticity::StrengthReductionResult nd
-          = limit.factor_of_safety_non_dilating_wall(cp, r.F);
+      plasticity::StrengthReductionResult nd;
+      try
+      {
+        nd = limit.factor_of_safety_non_dilating_wall(cp, r.F);
+      }
+      catch (const std::exception& e)
+      {
+        // A failed program ends the fixed point only: the bracket decides.
+        r.note = std::string("the non-dilating wall's fixed point: ") + e.what();
+        nd.wall_steps = std::max(nd.wall_steps, 1);
+      }
       r.wall_steps = nd.wall_steps;
       r.wall_history = nd.wall_history;
       if (count(nd))

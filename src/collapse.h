@@ -153,7 +153,8 @@ inline bool StaticLimitCheck::wall_immaterial() const
 
 inline double StaticLimitCheck::own_F() const
 {
-  return !computed ? NAN : !bracket() ? F : wall_immaterial() ? F_wall : NAN;
+  const bool non_dilating_wall = bracket() or wall_steps > 0;
+  return !computed ? NAN : !non_dilating_wall ? F : wall_immaterial() ? F_wall : NAN;
 }
 
 /// The Newton search is reported short of the static limit where its F is

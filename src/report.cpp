@@ -4,7 +4,9 @@
 #include <dolfinx/common/timing.h>
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <string>
 #include <tuple>
 #include <unistd.h>
 
@@ -340,11 +342,17 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  sl.F, sl.programs, sl.seconds);
     if (sl.computed and sl.wall_steps > 0)
     {
-      const auto last = sl.wall_history.end() - std::min<std::ptrdiff_t>(3, sl.wall_history.size());
-      const auto [lo, hi] = std::minmax_element(last, sl.wall_history.end());
+      std::string last;  // the range of its last three F: how far it still moves
+      if (!sl.wall_history.empty())
+      {
+        const auto from
+            = sl.wall_history.end() - std::min<std::ptrdiff_t>(3, sl.wall_history.size());
+        const auto [lo, hi] = std::minmax_element(from, sl.wall_history.end());
+        last = fmt::format(", the last F {:.3f}-{:.3f}", *lo, *hi);
+      }
       fmt::print("    and the wall slipping without dilating (a fixed point on its normal "
-                 "traction, {} cone programs, the last F {:.3f}-{:.3f}): {}\n",
-                 sl.wall_steps, *lo, *hi,
+                 "traction, {} cone programs{}): {}\n",
+                 sl.wall_steps, last,
                  !sl.wall_converged() ? std::string("did not converge")
                  : sl.wall_immaterial()
                      ? fmt::format("F = {:.3f}, within {:.0f} % of the associated wall's: its "

@@ -306,8 +306,10 @@ StrengthReductionResult StaticLimit::factor_of_safety_non_dilating_wall(
     const ConeProgramSettings& settings, double F_start, double F_tol, int max_programs)
 {
   StrengthReductionResult r;
-  if (_wall_vars < 2)  // frictionless (or no walls): nothing to fix
-    return factor_of_safety(F_tol, settings, F_start);
+  // Frictionless, or without friction (adhesion alone): the Coulomb cone
+  // is then the Tresca wall, and its flow rule the non-dilating one.
+  if (_wall_vars < 2 or _body.wall_friction == 0)
+    return factor_of_safety(1e-4, settings, F_start);
   const auto start = std::chrono::steady_clock::now();
   const double mu = _body.wall_friction, aw = _body.wall_adhesion;
   std::vector<double> tn = _wall_normal;
@@ -319,7 +321,8 @@ StrengthReductionResult StaticLimit::factor_of_safety_non_dilating_wall(
   // Each program starts cold: the wall's new bound spoils a warm start (case
   // 1, M2: 96-100 iterations instead of 31, from the associated search's
   // iterate; 49 from the fixed point's first). The gap to 1e-4: F is a
-  // fixed point to 2e-3 (114 iterations instead of 127, F the same to 5e-5).
+  // fixed point to F_tol (114 iterations instead of 127 at 1e-5, F the same
+  // to 5e-5).
   ConeProgramSettings cold = settings;
   cold.gap_tolerance = std::max(settings.gap_tolerance, 1e-4);
   try

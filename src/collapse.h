@@ -95,7 +95,7 @@ struct CollapseSettings
   bool search_by_static_limit = false;
   /// The bracket's lower end, the wall's adhesion alone ([opening]
   /// static_limit_bracket): computed always where the non-dilating wall's
-  /// fixed point does not converge; else a check of its F (4 cone programs).
+  /// fixed point is not taken for F; else a check of it (4 cone programs).
   bool static_limit_bracket = true;
   plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
 };
@@ -140,10 +140,11 @@ struct StaticLimitCheck
 
 /// The non-dilating wall's F is taken for F where it is within this
 /// fraction of the associated wall's (StaticLimitCheck::wall_immaterial).
-/// Case 1 (flow consolidation) 0.05 %, the shallow bin 0.005 %: there the
-/// Newton search agrees to 0.1-1.9 %; case 1 with filling consolidation,
-/// whose mechanism slides along the wall, 4.7 %, and the search's F is 4.3 %
-/// below the fixed point's (docs/numerics.md).
+/// Case 1 (flow consolidation) 0.3 % (its fixed point's tolerance), the
+/// shallow bin 0.005 %: there the Newton search is 0-1.7 % below it; case 1
+/// with filling consolidation, whose mechanism slides along the wall,
+/// 4.2 %, and the search's F is 4.7 % below the fixed point's
+/// (docs/numerics.md, "The non-dilating wall's own F").
 constexpr double kWallImmaterial = 0.01;
 
 inline bool StaticLimitCheck::wall_immaterial() const
@@ -161,7 +162,8 @@ inline double StaticLimitCheck::own_F() const
 /// below the static limit's own by more than this. Elsewhere it falls 0-3 %
 /// short (case 1 at 80 mm: 1.0 % on M2, 2.7 % on M1; fixed walls 1.5 %);
 /// at narrow outlets a stall passes its collapse criterion (case 1 at
-/// 44.7 mm on M1: 3.4 %, the same at a cap of 2000; 40.5 mm on M2: 14 %).
+/// 44.7 mm on M1: 3.4-4.7 %, and 2.6 % at a cap of 2000; 40.5 mm on M2:
+/// 14 %).
 constexpr double kSearchShortfall = 0.03;
 
 /// A cell tears when at least this fraction of its points is on the

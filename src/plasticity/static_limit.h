@@ -128,8 +128,8 @@ struct StrengthReductionResult
   int iterations = 0;      // interior-point iterations over them
   double seconds = 0;
   std::vector<std::pair<double, double>> history;  // (F, lambda(F))
-  /// The non-dilating wall's fixed point: its steps (each a secant in F)
-  /// and F after each.
+  /// The non-dilating wall's fixed point: its steps (one cone program
+  /// each) and the F each was solved at.
   int wall_steps = 0;
   std::vector<double> wall_history;
 };

@@ -2,10 +2,11 @@
 """The quick case (cases/case1_collapse_quick.toml: one filling layer, F by
 the static limit alone) against the same static search after the ten
 layers of cases/case1_collapse.toml, both on the 40/10 mm mesh: the one
-layer must leave the verdict and F (the non-dilating wall's, and the
-associated wall's above it) where the ten put them (to 1 %: measured
-0.2-0.3 % on this mesh and on 20/5 mm), or the case's claim that the
-static limit needs of the fill only its density is wrong. The ten layers'
+layer must leave the verdict and F where the ten put them (the
+associated wall's F to 1 %, measured 0.3 % on this mesh and on 20/5 mm;
+the non-dilating wall's to 1.5 %, measured 0.5 %, as it is a fixed point
+to 0.5 %), or the case's claim that the static limit needs of the fill
+only its density is wrong. The ten layers'
 F must lie in their bracket [adhesion alone, associated friction], and the
 quick case's F must be the one it reports. With filling consolidation,
 whose mechanism slides along the wall, the wall's fixed point must lie

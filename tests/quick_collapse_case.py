@@ -14,6 +14,10 @@ well below the associated wall's (4.2 % measured) and must not be taken
 for F: the static search reports the bracket there. At a 44.7 mm outlet the
 Newton search stops more than 3 % below the static limit (4.7 % measured:
 a stall its criterion takes for a mechanism), and the run must say so.
+`hopper critical-outlet` on the quick case must bracket F(B) = 1 in at
+most 8 trials, at a width within [0.5, 2] of Jenike's self-weight arch
+over the outlet (the issue's criterion; measured 0.98 on this mesh, 0.93
+on 20/5 mm).
 
     /usr/bin/python3 tests/quick_collapse_case.py --hopper build/hopper --runs DIR
 """
@@ -99,6 +103,22 @@ def main():
         print(f"44.7 mm, the Newton search short of the static limit by {short}")
         if short is None or not 0.03 < short < 0.1:
             failures.append(f"44.7 mm: the Newton search's shortfall {short}, not in (3 %, 10 %)")
+    crit = runs / "critical_outlet"
+    p = subprocess.run([args.hopper, "critical-outlet", str(runs / "quick.toml"), "--out", str(crit),
+                        "--min", "0.0245", "--max", "0.126"], capture_output=True, text=True,
+                       env=dict(os.environ, OMP_NUM_THREADS="1"))
+    if p.returncode != 0:
+        failures.append(f"critical-outlet on the quick case failed: {p.stderr.strip()[-300:]}")
+    else:
+        r = json.loads((crit / "critical_outlet.json").read_text())
+        Bc = r.get("critical_width")
+        near = min(r["trials"], key=lambda t: abs(t["outlet_width"] - (Bc or 0)))
+        ratio = Bc / near["arch_theory"]["B_arch"] if Bc else None
+        print(f"critical-outlet: B_crit {Bc}, {len(r['trials'])} trials, "
+              f"B_crit / B_arch {ratio}")
+        if not r.get("bracketed") or len(r["trials"]) > 8 or not 0.5 <= ratio <= 2:
+            failures.append(f"critical-outlet on the quick case: bracketed {r.get('bracketed')}, "
+                            f"{len(r['trials'])} trials, B_crit / B_arch {ratio}")
     vq, vt = quick["verdict"]["outcome"], ten["verdict"]["outcome"]
     print(f"verdict: {vq} / {vt}")
     if vq != vt:

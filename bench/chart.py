@@ -39,35 +39,33 @@ size_bulk = 0.040
 size_outlet = 0.010
 size_transition = 0.010
 """
+ANGLES = "20,30,40,50,60"
+
+
+def chart(overrides, widths):
+    """A chart of cases/case1_collapse.toml with these case-file lines, on the
+    coarse mesh, over these outlet widths and the five half angles."""
+    case = f'base = "{ROOT}/cases/case1_collapse.toml"\n' + overrides + COARSE
+    return dict(case=case, widths=widths, angles=ANGLES)
+
+
 CHARTS = {
-    "uniform": dict(
-        case=f"""base = "{ROOT}/cases/case1_collapse.toml"
-title = "case 1's bin, flour with a uniform cohesion of 250 Pa (first round only)"
+    "uniform": chart(f"""title = "case 1's bin, flour with a uniform cohesion of 250 Pa (first round only)"
 material = "{ROOT}/tests/cases/uniform_cohesion_250.toml"
 [opening]
 consolidation = "filling"
 max_rounds = 1
-""" + COARSE,
-        widths="0.04,0.08,0.12,0.16,0.24", angles="20,30,40,50,60"),
-    "flow": dict(
-        case=f"""base = "{ROOT}/cases/case1_collapse.toml"
-""" + COARSE,
-        widths="0.02,0.04,0.08,0.12,0.16", angles="20,30,40,50,60"),
-    "flow_static": dict(
-        case=f"""base = "{ROOT}/cases/case1_collapse.toml"
-title = "case 1, flow consolidation, the first round by the static limit"
+""", "0.04,0.08,0.12,0.16,0.24"),
+    "flow": chart("", "0.02,0.04,0.08,0.12,0.16"),
+    "flow_static": chart("""title = "case 1, flow consolidation, the first round by the static limit"
 [opening]
 search = "static_limit"
 max_rounds = 1
-""" + COARSE,
-        widths="0.02,0.04,0.08,0.12,0.16", angles="20,30,40,50,60"),
-    "filling": dict(
-        case=f"""base = "{ROOT}/cases/case1_collapse.toml"
-title = "case 1 in plane strain, Mohr-Coulomb, collapse analysis (filling consolidation)"
+""", "0.02,0.04,0.08,0.12,0.16"),
+    "filling": chart("""title = "case 1 in plane strain, Mohr-Coulomb, collapse analysis (filling consolidation)"
 [opening]
 consolidation = "filling"
-""" + COARSE,
-        widths="0.08,0.16,0.24,0.32,0.40", angles="20,30,40,50,60"),
+""", "0.08,0.16,0.24,0.32,0.40"),
 }
 
 

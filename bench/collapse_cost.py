@@ -33,10 +33,10 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "bench" / "results"
 CASE = ROOT / "cases" / "case1_collapse.toml"
 MESHES = {"M1": (0.04, 0.01), "M2": (0.02, 0.005), "M3": (0.01, 0.0025)}
-# (search, filling layers): the case's 10 layers, and the static limit after
-# a fill in one layer (cases/case1_collapse_quick.toml: the static limit
-# needs only the filled density, as the consolidation is Jenike's flow state)
-# (and whether the static limit computes the bracket's lower end)
+# (search, filling layers, the static limit's lower end computed): the case's
+# 10 layers, and the static limit after a fill in one layer (the static limit
+# needs only the filled density, as the consolidation is Jenike's flow
+# state), with and without the lower end (cases/case1_collapse_quick.toml)
 CONFIGS = [("newton", 10, True), ("static_limit", 10, True), ("static_limit", 1, True),
            ("static_limit", 1, False)]
 
@@ -109,7 +109,7 @@ def main():
              "cases/case1_collapse.toml with `max_rounds = 1`; layers: the fill's; bracket: the "
              "static limit's lower end computed). F: the Newton search's bracket, or the static "
              "limit's F for the non-dilating wall (the fixed point on its normal traction, of "
-             "wall programs; to 0.2 %). Static bracket: [adhesion alone, associated friction], "
+             "wall programs; to 0.5 %). Static bracket: [adhesion alone, associated friction], "
              "which holds it. Fill: the run's time outside the opening.", "",
              "| mesh | search | layers | bracket | run s | x Newton | fill s | gate release s | "
              "Newton search s | static limit s | Newton solves | cone programs (IP iterations) | "

@@ -218,7 +218,8 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose, bool
       throw std::runtime_error("the secant for lambda(F) = 1 did not converge");
     r.F = hi.F;
     r.mechanism = copy(*limit.mechanism());
-    if (model.coulomb_walls() and !model.associated_wall_slip())
+    r.non_dilating_wall = model.coulomb_walls() and !model.associated_wall_slip();
+    if (r.non_dilating_wall)
     {
       // The non-dilating wall itself, by the fixed point on its normal
       // traction from the associated wall's; then the wall's adhesion
@@ -232,7 +233,6 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose, bool
       {
         // A failed program ends the fixed point only: the bracket decides.
         r.note = std::string("the non-dilating wall's fixed point: ") + e.what();
-        nd.wall_steps = std::max(nd.wall_steps, 1);
       }
       r.wall_steps = nd.wall_steps;
       r.wall_history = nd.wall_history;

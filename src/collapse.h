@@ -118,6 +118,7 @@ struct StaticLimitCheck
   /// one): inside the bracket. A collapse solution of the non-dilating
   /// problem, not a bound: the search's path can find a lower one.
   double F_wall = NAN;
+  bool non_dilating_wall = false;    // the walls are non-dilating Coulomb walls
   int wall_steps = 0;                // the fixed point's programs
   std::vector<double> wall_history;  // F of each
   bool wall_converged() const { return std::isfinite(F_wall); }
@@ -154,7 +155,6 @@ inline bool StaticLimitCheck::wall_immaterial() const
 
 inline double StaticLimitCheck::own_F() const
 {
-  const bool non_dilating_wall = bracket() or wall_steps > 0;
   return !computed ? NAN : !non_dilating_wall ? F : wall_immaterial() ? F_wall : NAN;
 }
 

@@ -330,7 +330,7 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "Newton) brackets F: [{:.3f}, {:.3f}], the wall's adhesion alone and its "
                  "friction (the wall slips without dilating; {} cone programs, {:.1f} s)\n",
                  sl.F_lower, sl.F, sl.programs, sl.seconds);
-    else if (sl.computed and sl.wall_steps > 0)
+    else if (sl.computed and sl.non_dilating_wall)
       fmt::print("    the static limit of the same cells (a cone program: no load steps, no "
                  "Newton): F <= {:.3f}, the wall's friction made associated ({} cone programs, "
                  "{:.1f} s; no lower end: [opening] static_limit_bracket = false)\n",
@@ -340,7 +340,7 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  "Newton): F = {:.3f}, the limit the search approaches from below ({} cone "
                  "programs, {:.1f} s)\n",
                  sl.F, sl.programs, sl.seconds);
-    if (sl.computed and sl.wall_steps > 0)
+    if (sl.computed and sl.non_dilating_wall)
     {
       std::string last;  // the range of its last three F: how far it still moves
       if (!sl.wall_history.empty())

@@ -114,7 +114,9 @@ add_test(NAME static_limit_shallow_bin
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/bench/static_limit.py --check
           --hopper $<TARGET_FILE:hopper> --runs ${CMAKE_CURRENT_BINARY_DIR}/static_limit)
 # cases/case1_collapse_quick.toml (one filling layer) gives the ten layers'
-# static bracket and verdict (tests/quick_collapse_case.py).
+# F and verdict; where the wall matters the bracket decides; the Newton
+# search's shortfall is reported; critical-outlet on the quick case
+# (tests/quick_collapse_case.py).
 add_test(NAME quick_collapse_case
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/quick_collapse_case.py
           --hopper $<TARGET_FILE:hopper> --runs ${CMAKE_CURRENT_BINARY_DIR}/quick_collapse_case)

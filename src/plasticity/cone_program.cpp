@@ -893,7 +893,8 @@ ConeProgramResult StaticLimit::Program::solve(const ConeProgramSettings& setting
     result.message = fmt::format("not optimal after {} interior-point iterations",
                                  result.iterations);
   // The mechanism: v = -y, so that f(v) = 1 (the weight does work on it);
-  // the wall's normal traction (Pa) for the non-dilating fixed point.
+  // the wall's normal traction (Pa) for the non-dilating fixed point. Both
+  // of the last iterate, also where an earlier best one was accepted.
   wall_normal.resize(K);
   for (std::size_t k = 0; k < K; ++k)
     wall_normal[k] = tw[nv * k] * _S;

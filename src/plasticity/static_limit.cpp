@@ -59,7 +59,6 @@ std::vector<double> jacobian_determinants(const dl::mesh::Mesh& mesh, std::int32
 
 } // namespace
 
-
 std::vector<std::pair<std::string, std::string>> static_limit_solver_options()
 {
   return {{"ksp_type", "preonly"}, {"pc_type", "cholesky"}, {"pc_factor_mat_solver_type", "mumps"},
@@ -236,13 +235,12 @@ StaticLimit::StaticLimit(DiscreteBody body, std::vector<double> cohesion,
 
 StaticLimit::~StaticLimit() = default;
 
-
-
 double StaticLimit::lambda_at(double& F, const ConeProgramSettings& settings,
                               StrengthReductionResult& r)
 {
-  // Every program after the first starts warm, from the last one's iterate.
-  // A program whose end game fails is solved again from the cold start on a
+  // A program starts warm where this object kept an iterate (every program
+  // of a secant after the first, and a secant after another on the same
+  // body), else cold. A program whose end game fails is solved again from the cold start on a
   // more central path (shorter steps), and then, as the secant needs lambda
   // near the F it asks for, not at it, 1 % further on.
   ConeProgramSettings central = settings;
@@ -354,9 +352,13 @@ StrengthReductionResult StaticLimit::factor_of_safety_non_dilating_wall(
   catch (...)
   {
     _slip_bound.clear();
+    _warm.valid = false;
     throw;
   }
+  // The kept iterate is a Tresca wall's: no warm start for the Coulomb
+  // cone's programs that may follow.
   _slip_bound.clear();
+  _warm.valid = false;
   r.F = F;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;

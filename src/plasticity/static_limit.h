@@ -153,7 +153,8 @@ public:
   ConeProgramResult load_factor(double F, const ConeProgramSettings& settings = {});
   /// F with lambda(F) = 1 to |lambda - 1| <= tol, by the secant from
   /// F_start (a guess of F: one cone program fewer where it is close).
-  /// Each program after the first starts warm from the one before.
+  /// Each program starts warm from the last one's kept iterate where this
+  /// object has one (after the fixed point below it has none).
   StrengthReductionResult factor_of_safety(double tol = 1e-4,
                                            const ConeProgramSettings& settings = {},
                                            double F_start = 1);

@@ -197,6 +197,7 @@ Case read_case(const std::filesystem::path& file)
   c.opening.search_by_static_limit
       = op.choice("search", "newton", {"newton", "static_limit"}) == "static_limit";
   c.opening.static_limit_bracket = op.boolean("static_limit_bracket", true);
+  c.opening.static_limit_overrules = op.boolean("static_limit_overrules", true);
   c.opening.unloading_factor = op.number("unloading_factor", 1.0, Range{1.0, 1e3, false, false});
   c.opening.clip_tension = op.boolean("clip_tension", false);
   // Decided below, with the formulation: "principal" is the default (and

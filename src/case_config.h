@@ -178,6 +178,8 @@ struct OpeningSettings
   bool search_by_static_limit = false;
   /// The static limit's lower end beside the wall's fixed point (CollapseSettings).
   bool static_limit_bracket = true;
+  /// F and the verdict from the static limit where the search falls short (CollapseSettings).
+  bool static_limit_overrules = true;
   double unloading_factor;   // E at opening = factor x E of filling (>= 1)
   bool clip_tension;         // the source: tensile stresses set to 0 first
   /// The failure indicator's Mohr circle: the largest of the three principal

@@ -263,6 +263,64 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose, bool
   return r;
 }
 
+namespace
+{
+/// F, the verdict and the mechanism from the static limit: F itself where
+/// the program is the FE's problem (fixed walls, associated slip) or the
+/// non-dilating wall's dilatancy does not matter, else the bracket.
+void take_static_limit(CollapseAnalysis& A, const HopperModel& model, const Geometry& g,
+                       const CollapseSettings& settings)
+{
+  const StaticLimitCheck& sl = A.static_limit;
+  A.F_lo = sl.wall_immaterial() ? sl.F_wall : sl.bracket() ? sl.F_lower : sl.F;
+  A.F_hi = sl.wall_immaterial() ? sl.F_wall : sl.F;
+  A.stands = A.F_lo >= 1.0;
+  A.mechanism_field
+      = std::make_shared<dolfinx::fem::Function<T>>(model.displacement()->function_space());
+  A.mechanism_field->name = "collapse_mechanism";
+  std::copy(sl.mechanism->x()->array().begin(), sl.mechanism->x()->array().end(),
+            A.mechanism_field->x()->mutable_array().begin());
+  A.mechanism = describe_mechanism(model, CellGraph(model), *A.mechanism_field, g,
+                                   settings.mass_flow_wall_fraction);
+}
+} // namespace
+
+std::string static_limit_overrules(const CollapseAnalysis& a)
+{
+  const StaticLimitCheck& sl = a.static_limit;
+  if (a.by_static_limit or !a.associated or a.below_range or !sl.computed)
+    return "";
+  const std::string search
+      = a.search.confirmed
+            ? fmt::format("the Newton search's F = {:.3f} (equilibrium at {:.3f}, none at {:.3f})",
+                          0.5 * (a.search.lo + a.search.hi), a.search.lo, a.search.hi)
+            : fmt::format("the Newton search found equilibrium up to F = {:.3f}", a.search.lo);
+  const bool collapses = a.search.confirmed ? 0.5 * (a.search.lo + a.search.hi) < 1.0
+                                            : a.release_mechanism;
+  const double own = sl.own_F();
+  if (std::isfinite(own))
+  {
+    if (!a.search.confirmed)
+      return search + ", and beyond it failed without a mechanism: F was not determined";
+    if (a.search_shortfall() > kSearchShortfall)
+      return fmt::format("{} is {:.1f} % below the static limit's {:.3f}, more than the {:.0f} "
+                         "% it falls short elsewhere: a stall its collapse criterion took for "
+                         "a mechanism",
+                         search, 100 * a.search_shortfall(), own, 100 * kSearchShortfall);
+    if (collapses and own >= 1.0)
+      return fmt::format("{} says it collapses, and the static limit's {:.3f} that it stands: "
+                         "a field in equilibrium within the strength exists at F = 1, and the "
+                         "search's mechanism below it is a stall",
+                         search, own);
+    return "";
+  }
+  if (sl.bracket() and sl.F_lower >= 1.0 and collapses)
+    return fmt::format("{} says it collapses, and the static limit's lower end (the wall's "
+                       "adhesion alone) {:.3f} that it stands",
+                       search, sl.F_lower);
+  return "";
+}
+
 CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
                                  const NewtonSettings& newton, const Geometry& g,
                                  const CollapseSettings& settings, bool verbose)
@@ -313,23 +371,11 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   if (settings.search_by_static_limit and sl.computed
       and (!sl.bracket() or sl.wall_immaterial() or sl.F < 1.0 or sl.F_lower > 1.0))
   {
-    // The discrete limit decides: F itself where the program is the FE's
-    // (fixed walls, associated slip) or the non-dilating wall's dilatancy
-    // does not matter, else the verdict from the bracket.
     A.by_static_limit = true;
-    A.F_lo = sl.wall_immaterial() ? sl.F_wall : sl.bracket() ? sl.F_lower : sl.F;
-    A.F_hi = sl.wall_immaterial() ? sl.F_wall : sl.F;
+    A.search.confirmed = true;
+    take_static_limit(A, model, g, settings);
     A.search.lo = A.F_lo;
     A.search.hi = A.F_hi;
-    A.search.confirmed = true;
-    A.stands = A.F_lo >= 1.0;
-    A.mechanism_field = std::make_shared<dolfinx::fem::Function<T>>(
-        model.displacement()->function_space());
-    A.mechanism_field->name = "collapse_mechanism";
-    std::copy(sl.mechanism->x()->array().begin(), sl.mechanism->x()->array().end(),
-              A.mechanism_field->x()->mutable_array().begin());
-    A.mechanism = describe_mechanism(model, CellGraph(model), *A.mechanism_field, g,
-                                     settings.mass_flow_wall_fraction);
     return A;
   }
   // A failed release step is a mechanism by the search's own criterion
@@ -462,6 +508,12 @@ CollapseAnalysis collapse_outlet(HopperModel& model, LinearSolver& solver,
   body.set_strength_factor(A.F_lo); // the state left is the one at F_lo
   body.rollback();
   record_mechanism();
+  if (settings.static_limit_overrules)
+  {
+    A.overruled = static_limit_overrules(A);
+    if (!A.overruled.empty())
+      take_static_limit(A, model, g, settings);
+  }
   return A;
 }
 
@@ -576,7 +628,7 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     if (falls)
       history.push_back({A.F_lo, A.F_hi, A.determined() and !A.below_range, A.below_range,
                          m.pattern, m.height, m.width_at_outlet, m.reaches_top, fallen_all,
-                         area_all, "", A.static_limit, A.by_static_limit}); // (rest_placed: below)
+                         area_all, "", A.static_limit, A.F_by_static_limit()}); // (rest_placed: below)
     else
     {
       top = max_over_ranks(comm, top);
@@ -671,7 +723,9 @@ CollapseAnalysis collapse_in_rounds(HopperModel& model, LinearSolver& solver,
     history.back().rest_placed = settings.rest_continues
                                      ? std::string("held force")
                                      : "held force (with the gate closed: " + failure + ")";
-    rest_goes_on_from(at_lo, u_at_lo, A.below_range ? settings.F_min : A.F_lo);
+    // (The state left is the Newton search's at its lo, also where the
+    // static limit overruled its F.)
+    rest_goes_on_from(at_lo, u_at_lo, A.below_range ? settings.F_min : A.search.lo);
   }
 }
 
@@ -746,7 +800,10 @@ std::string tearing_text(const CollapseAnalysis& a)
 }
 } // namespace
 
-CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
+namespace
+{
+/// The verdict from F and the mechanism, whichever route found them.
+CollapseVerdict collapse_verdict_of_F(const CollapseAnalysis& a)
 {
   const Mechanism& m = a.mechanism;
   const std::string shape
@@ -789,7 +846,7 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
             fmt::format("{}{} stands with the gate open: factor of safety F {} >= 1.{}{} "
                         "With its strength divided by F it would fail so: {}",
                         before, what,
-                        a.by_static_limit and a.F_lo < a.F_hi
+                        a.F_by_static_limit() and a.F_lo < a.F_hi
                             ? fmt::format("in [{:.3f}, {:.3f}] (the static limit)", a.F_lo, a.F_hi)
                             : fmt::format("= {:.3f}", a.factor_of_safety()),
                         margin, tearing_text(a), shape)};
@@ -810,7 +867,7 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
             fmt::format("equilibrium up to F = {:.3f}; beyond it Newton failed without a "
                         "mechanism, so F is not determined", a.F_lo)};
   const std::string F = a.below_range ? fmt::format("F < {:.2f}", a.F_hi)
-                        : a.by_static_limit and a.F_lo < a.F_hi
+                        : a.F_by_static_limit() and a.F_lo < a.F_hi
                             ? fmt::format("F in [{:.3f}, {:.3f}] < 1 by the static limit", a.F_lo, a.F_hi)
                         : a.determined() ? fmt::format("F = {:.3f} < 1", a.factor_of_safety())
                                          : std::string("a mechanism when the gate is released");
@@ -823,6 +880,15 @@ CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
   else if (!a.rounds_stop.empty())
     after = "; no further round: " + a.rounds_stop;
   return {outcome, fmt::format("{}{} collapses ({}): {}{}", before, what, F, shape, after)};
+}
+} // namespace
+
+CollapseVerdict collapse_verdict(const CollapseAnalysis& a)
+{
+  CollapseVerdict v = collapse_verdict_of_F(a);
+  if (!a.overruled.empty())
+    v.why += fmt::format(". F is the static limit's: {}", a.overruled);
+  return v;
 }
 
 nlohmann::json to_json(const StaticLimitCheck& r)
@@ -865,7 +931,13 @@ nlohmann::json to_json(const CollapseAnalysis& a)
                       {"below_range", a.below_range},
                       {"solves", a.search.steps},
                       {"search", a.by_static_limit ? "static limit (no load steps, no Newton)"
-                                                   : "Newton, load steps in F"},
+                                 : a.overruled.empty()
+                                     ? "Newton, load steps in F"
+                                     : "Newton, load steps in F; F and the verdict the static "
+                                       "limit's (overruled_by_static_limit)"},
+                      {"overruled_by_static_limit",
+                       a.overruled.empty() ? nlohmann::json() : nlohmann::json(a.overruled)},
+                      {"search_bracket", {a.search.lo, a.search.hi}},
                       {"gate_release_seconds", a.gate_release_seconds},
                       {"static_limit", to_json(a.static_limit)},
                       {"search_short_of_static_limit",

@@ -97,6 +97,11 @@ struct CollapseSettings
   /// static_limit_bracket): computed always where the non-dilating wall's
   /// fixed point is not taken for F; else a check of it (4 cone programs).
   bool static_limit_bracket = true;
+  /// Where the static limit is the FE's own problem and the Newton search
+  /// stopped short of it (static_limit_overrules), F and the verdict are
+  /// the static limit's ([opening] static_limit_overrules); false: the
+  /// search's, with the shortfall reported.
+  bool static_limit_overrules = true;
   plasticity::CollapseCriterion criterion{.max_iterations = kCollapseNewtonCap};
 };
 
@@ -158,12 +163,12 @@ inline double StaticLimitCheck::own_F() const
   return !computed ? NAN : !non_dilating_wall ? F : wall_immaterial() ? F_wall : NAN;
 }
 
-/// The Newton search is reported short of the static limit where its F is
-/// below the static limit's own by more than this. Elsewhere it falls 0-3 %
-/// short (case 1 at 80 mm: 1.0 % on M2, 2.7 % on M1; fixed walls 1.5 %);
-/// at narrow outlets a stall passes its collapse criterion (case 1 at
-/// 44.7 mm on M1: 3.4-4.7 %, and 2.6 % at a cap of 2000; 40.5 mm on M2:
-/// 14 %).
+/// The Newton search is short of the static limit where its F is below the
+/// static limit's own by more than this (static_limit_overrules). Elsewhere
+/// it falls 0-3 % short (case 1 at 80 mm: 1.0 % on M2, 2.7 % on M1; fixed
+/// walls 1.5 %); at narrow outlets a stall passes its collapse criterion
+/// (case 1 at 44.7 mm on M1: 3.4-4.7 %, and 2.6 % at a cap of 2000;
+/// 40.5 mm on M2: 14 %).
 constexpr double kSearchShortfall = 0.03;
 
 /// A cell tears when at least this fraction of its points is on the
@@ -215,6 +220,13 @@ struct CollapseAnalysis
   /// F and the mechanism are the static limit's (CollapseSettings::
   /// search_by_static_limit): no gate release and no Newton search ran.
   bool by_static_limit = false;
+  /// Why F and the verdict are the static limit's over the Newton search's
+  /// (static_limit_overrules), "" where they are not. F_lo, F_hi are then
+  /// the static limit's and the mechanism its; the search's own bracket
+  /// stays in search.lo, search.hi.
+  std::string overruled;
+  /// F (and the verdict) from the static limit: no search, or one it overruled.
+  bool F_by_static_limit() const { return by_static_limit or !overruled.empty(); }
   bool associated = true;          // the flow rule it used
   double apex_rounding = 0;        // the rounding it used (0: sharp)
   /// Newton's cap per step and the retry of stalled steps it used: F is a
@@ -260,22 +272,38 @@ struct CollapseAnalysis
   /// The bracket's upper end is a mechanism (the collapse criterion held on
   /// its re-test); else F_hi is where Newton failed for another reason and
   /// F is not determined (docs/known_limits.md).
-  bool determined() const { return below_range or search.confirmed; }
+  bool determined() const { return below_range or search.confirmed or !overruled.empty(); }
   /// The verdict is proven even where F is not: a converged plastic
   /// equilibrium with the gate open at F_lo >= 1 shows that it stands (F is
   /// then at least F_lo), a confirmed mechanism below 1 that it collapses.
   bool verdict_determined() const { return determined() or stands or release_mechanism; }
-  /// 1 - F / (the static limit's own F) where the Newton search determined
-  /// F with associated flow and the static limit is the FE's own problem,
-  /// else NAN.
+  /// 1 - (the Newton search's F) / (the static limit's own F) where the
+  /// search determined F with associated flow and the static limit is the
+  /// FE's own problem, else NAN (also where the static limit overruled it).
   double search_shortfall() const
   {
     const double own = static_limit.own_F();
-    return by_static_limit or !associated or !determined() or below_range or !std::isfinite(own)
+    return by_static_limit or !associated or !search.confirmed or below_range
+                   or !std::isfinite(own)
                ? NAN
-               : 1 - factor_of_safety() / own;
+               : 1 - 0.5 * (search.lo + search.hi) / own;
   }
 };
+
+/// Why the static limit's F and verdict replace the Newton search's, or ""
+/// where they do not. The search's equilibria are statically admissible
+/// fields of the same discrete problem, so with associated flow its F can
+/// only fall below the static limit's (by a step that stalled and passed its
+/// collapse criterion), never rise above it. The static limit decides
+/// where it is the FE's own problem (StaticLimitCheck::own_F) and
+/// - the search's F is more than kSearchShortfall below it, or
+/// - the search says it collapses (F < 1) and the static limit that it
+///   stands, or
+/// - the search did not determine F (Newton failed without a mechanism);
+/// and, for the non-dilating wall whose dilatancy matters, where the
+/// bracket [adhesion alone, associated friction] lies above 1 and the
+/// search says it collapses (the bracket's ends are bounds: Radenkovic).
+std::string static_limit_overrules(const CollapseAnalysis& a);
 
 /// From the filled, committed plastic state: open the gate and find F,
 /// and describe the mechanism (the hopper's geometry `g` for its walls).

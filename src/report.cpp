@@ -319,6 +319,13 @@ void print_report(MPI_Comm comm, const RunResult& r,
                  a.static_limit.wall_immaterial()
                      ? "; the wall slips without dilating: a fixed point on its normal traction"
                      : "");
+    else if (!a.overruled.empty())
+      fmt::print("  opening (collapse analysis): {}; factor of safety F {} by the static limit, "
+                 "over the Newton search ({} solves): {}\n",
+                 a.stands ? "STANDS over the outlet" : "COLLAPSES",
+                 a.F_lo < a.F_hi ? fmt::format("in [{:.3f}, {:.3f}]", a.F_lo, a.F_hi)
+                                 : fmt::format("= {:.3f}", a.F_lo),
+                 a.search.steps, a.overruled);
     else
       fmt::print("  opening (collapse analysis): {}; factor of safety F = {:.3f} "
                  "(equilibrium at {:.3f}, none at {:.3f}; {} solves)\n",
@@ -365,10 +372,11 @@ void print_report(MPI_Comm comm, const RunResult& r,
     }
     if (!sl.note.empty())
       fmt::print("    the static limit: {}\n", sl.note);
-    if (a.search_shortfall() > kSearchShortfall)
+    if (a.overruled.empty() and a.search_shortfall() > kSearchShortfall)
       fmt::print("    the search stops {:.1f} % below the static limit's F = {:.3f}, more than the "
                  "{:.0f} % it falls short elsewhere: a stall its collapse criterion took for a "
-                 "mechanism (docs/known_limits.md); F lies between the two\n",
+                 "mechanism (docs/known_limits.md); F lies between the two ([opening] "
+                 "static_limit_overrules = false keeps the search's)\n",
                  100 * a.search_shortfall(), sl.own_F(), 100 * kSearchShortfall);
     // The line above is the last round's; the ones before it collapsed.
     for (std::size_t k = 0; k < a.rounds_before.size(); ++k)

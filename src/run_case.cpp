@@ -205,6 +205,7 @@ RunResult run_case(MPI_Comm comm, const Case& c, const fs::path& out)
     settings.static_limit = c.opening.static_limit;
     settings.search_by_static_limit = c.opening.search_by_static_limit;
     settings.static_limit_bracket = c.opening.static_limit_bracket;
+    settings.static_limit_overrules = c.opening.static_limit_overrules;
     settings.mass_flow_wall_fraction = c.opening.mass_flow_wall_fraction;
     settings.max_rounds = c.opening.max_rounds;
     settings.tearing = c.opening.tearing;

@@ -115,7 +115,8 @@ add_test(NAME static_limit_shallow_bin
           --hopper $<TARGET_FILE:hopper> --runs ${CMAKE_CURRENT_BINARY_DIR}/static_limit)
 # cases/case1_collapse_quick.toml (one filling layer) gives the ten layers'
 # F and verdict; where the wall matters the bracket decides; the Newton
-# search's shortfall is reported; critical-outlet on the quick case
+# search that stops short of it at 40 mm is overruled (F and the verdict
+# the static limit's); critical-outlet on the quick case
 # (tests/quick_collapse_case.py).
 add_test(NAME quick_collapse_case
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/quick_collapse_case.py

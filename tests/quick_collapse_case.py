@@ -11,9 +11,11 @@ F must lie in their bracket [adhesion alone, associated friction], and the
 quick case's F must be the one it reports. With filling consolidation,
 whose mechanism slides along the wall, the wall's fixed point must lie
 well below the associated wall's (4.2 % measured) and must not be taken
-for F: the static search reports the bracket there. At a 44.7 mm outlet the
-Newton search stops more than 3 % below the static limit (4.7 % measured:
-a stall its criterion takes for a mechanism), and the run must say so.
+for F: the static search reports the bracket there. At a 40 mm outlet the
+Newton search stops more than 3 % below the static limit (5.1 % measured:
+a stall its criterion takes for a mechanism, F 0.972 < 1), and the static
+limit must overrule it: F and the verdict the static limit's (1.025,
+arching), the search's bracket kept beside them.
 `hopper critical-outlet` on the quick case must bracket F(B) = 1 in at
 most 8 trials, at a width within [0.5, 2] of Jenike's self-weight arch
 over the outlet (the issue's criterion; measured 0.98 on this mesh, 0.93
@@ -98,11 +100,23 @@ def main():
                             f"[{lo}, {hi}]")
         narrow = run(args.hopper, runs, "narrow_newton",
                      f'base = "{ROOT / "cases" / "case1_collapse.toml"}"\n'
-                     '[geometry]\noutlet_width = 0.0447\n[opening]\nmax_rounds = 1\n' + M1)
-        short = narrow["opening"]["collapse"].get("search_short_of_static_limit")
-        print(f"44.7 mm, the Newton search short of the static limit by {short}")
+                     '[geometry]\noutlet_width = 0.040\n[opening]\nmax_rounds = 1\n' + M1)
+        n = narrow["opening"]["collapse"]
+        short, own = n.get("search_short_of_static_limit"), \
+            n["static_limit"].get("factor_of_safety_non_dilating_wall")
+        newton_F = sum(n["search_bracket"]) / 2
+        print(f"40 mm: the Newton search's F {newton_F:.4f}, short of the static limit's {own} "
+              f"by {short}; reported F {n['factor_of_safety']}, {narrow['verdict']['outcome']}")
         if short is None or not 0.03 < short < 0.1:
-            failures.append(f"44.7 mm: the Newton search's shortfall {short}, not in (3 %, 10 %)")
+            failures.append(f"40 mm: the Newton search's shortfall {short}, not in (3 %, 10 %)")
+        elif not n.get("overruled_by_static_limit") or n["factor_of_safety"] != own:
+            failures.append(f"40 mm: F {n['factor_of_safety']} is not the static limit's {own} "
+                            f"(overruled: {n.get('overruled_by_static_limit')})")
+        elif not (newton_F < 1 <= own and n["stands"]
+                  and narrow["verdict"]["outcome"] == "arching"):
+            failures.append(f"40 mm: the search's F {newton_F:.4f} and the static limit's {own} "
+                            f"are not on two sides of 1, or the verdict "
+                            f"{narrow['verdict']['outcome']} is not the static limit's")
     crit = runs / "critical_outlet"
     p = subprocess.run([args.hopper, "critical-outlet", str(runs / "quick.toml"), "--out", str(crit),
                         "--min", "0.0245", "--max", "0.126"], capture_output=True, text=True,

@@ -388,6 +388,68 @@ TEST(Arching, AnArchWithin5PercentOfItsLimitIsReportedAtTheMargin)
   EXPECT_THAT(collapse_verdict(A).why, HasSubstr("at the margin: no equilibrium at F = 1.206"));
 }
 
+TEST(Arching, TheStaticLimitOverrulesANewtonSearchThatStopsShortOfIt)
+{
+  // The rule alone, on the figures measured (case 1 at 44.7 mm on M1: the
+  // search's [0.960, 0.966] against the static limit's 0.997). The search's
+  // equilibria are admissible fields of the same discrete problem, so its F
+  // can only be below the static limit's.
+  CollapseAnalysis A;
+  A.search.confirmed = true;
+  A.search.lo = A.F_lo = 0.960;
+  A.search.hi = A.F_hi = 0.966;
+  A.static_limit.computed = true;
+  A.static_limit.F = 0.997; // fixed or associated walls: the FE's own problem
+  EXPECT_THAT(static_limit_overrules(A), HasSubstr("3.4 % below the static limit's 0.997"));
+  EXPECT_NEAR(A.search_shortfall(), 1 - 0.963 / 0.997, 1e-12);
+
+  // Within its usual shortfall and on the same side of 1: the search stands.
+  A.search.lo = 0.985;
+  A.search.hi = 0.990;
+  EXPECT_EQ(static_limit_overrules(A), "");
+  // ... but not where the static limit proves that it stands.
+  A.static_limit.F = 1.004;
+  EXPECT_THAT(static_limit_overrules(A), HasSubstr("that it stands"));
+  // F not determined (Newton failed without a mechanism).
+  A.search.confirmed = false;
+  A.search.lo = 0.9;
+  EXPECT_THAT(static_limit_overrules(A), HasSubstr("F was not determined"));
+  A.search.confirmed = true;
+
+  // The non-dilating wall whose dilatancy matters has only the bracket:
+  // it decides where its lower end is above 1 and the search says collapse.
+  A.static_limit.non_dilating_wall = true;
+  A.static_limit.F = 1.2;
+  A.static_limit.F_wall = 1.1;   // 8 % below the associated wall's: not F
+  A.static_limit.F_lower = 1.02;
+  EXPECT_FALSE(std::isfinite(A.static_limit.own_F()));
+  EXPECT_THAT(static_limit_overrules(A), HasSubstr("adhesion alone) 1.020"));
+  A.static_limit.F_lower = 0.98; // the bracket holds 1: the search decides
+  EXPECT_EQ(static_limit_overrules(A), "");
+
+  // Never with the material's flow rule (the static limit is then only an
+  // upper bound of the search's), nor where the static limit is the search.
+  A.static_limit = {};
+  A.static_limit.computed = true;
+  A.static_limit.F = 0.997;
+  A.search.lo = 0.960;
+  A.search.hi = 0.966;
+  A.associated = false;
+  EXPECT_EQ(static_limit_overrules(A), "");
+  A.associated = true;
+  A.by_static_limit = true;
+  EXPECT_EQ(static_limit_overrules(A), "");
+  A.by_static_limit = false;
+
+  // Overruled: F is the static limit's, and the verdict says why.
+  A.overruled = static_limit_overrules(A);
+  A.F_lo = A.F_hi = 0.997;
+  EXPECT_TRUE(A.determined() and A.F_by_static_limit());
+  const CollapseVerdict v = collapse_verdict(A);
+  EXPECT_THAT(v.why, HasSubstr("F = 0.997 < 1"));
+  EXPECT_THAT(v.why, HasSubstr("F is the static limit's: the Newton search's F = 0.963"));
+}
+
 TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)
 {
   // Case 1's cohesion law (intercept fit), coarse mesh: after the flow

@@ -186,17 +186,23 @@ TEST(CaseConfig, StaticLimitKeysAreReadAndAnUnknownSearchIsRefused)
 {
   const Case c = read_case(edited_case("static", "max_steps = 500",
                                        "max_steps = 500\nstatic_limit = false\n"
-                                       "search = \"static_limit\"\nstatic_limit_bracket = false"));
+                                       "search = \"static_limit\"\nstatic_limit_bracket = false\n"
+                                       "static_limit_overrules = false"));
   EXPECT_FALSE(c.opening.static_limit);
   EXPECT_TRUE(c.opening.search_by_static_limit);
   EXPECT_FALSE(c.opening.static_limit_bracket);
+  EXPECT_FALSE(c.opening.static_limit_overrules);
   const Case shipped = read_case(test::source("cases/case1_collapse.toml"));
   EXPECT_TRUE(shipped.opening.static_limit);
   EXPECT_FALSE(shipped.opening.search_by_static_limit);
   EXPECT_TRUE(shipped.opening.static_limit_bracket);
+  EXPECT_TRUE(shipped.opening.static_limit_overrules);
   EXPECT_THAT(error_of(edited_case("bracket", "max_steps = 500",
                                    "max_steps = 500\nstatic_limit_bracket = 2")),
               HasSubstr("static_limit_bracket"));
+  EXPECT_THAT(error_of(edited_case("overrules", "max_steps = 500",
+                                   "max_steps = 500\nstatic_limit_overrules = \"yes\"")),
+              HasSubstr("static_limit_overrules"));
   EXPECT_THAT(error_of(edited_case("search", "max_steps = 500",
                                    "max_steps = 500\nsearch = \"bisection\"")),
               HasSubstr("search"));

@@ -791,6 +791,9 @@ std::string tearing_text(const CollapseAnalysis& a)
     return fmt::format(" {} cells of the cavity's surface are still on the tension cut-off in "
                        "the last round allowed ([opening] max_rounds): more would tear.",
                        a.torn_left);
+  if (a.tearing_enabled and a.tension_cutoff_fraction.empty())
+    return " Tearing was not checked: no load step reached an equilibrium at F = 1 (F is the "
+           "static limit's).";
   if (a.tearing_checked)
     return a.cells_at_cutoff == 0
                ? std::string(" Nothing tears: no cell is on the tension cut-off.")

@@ -448,6 +448,15 @@ TEST(Arching, TheStaticLimitOverrulesANewtonSearchThatStopsShortOfIt)
   const CollapseVerdict v = collapse_verdict(A);
   EXPECT_THAT(v.why, HasSubstr("F = 0.997 < 1"));
   EXPECT_THAT(v.why, HasSubstr("F is the static limit's: the Newton search's F = 0.963"));
+  // Where it stands by the static limit alone, no load step reached F = 1,
+  // so tearing (which needs that equilibrium) was not checked: it says so.
+  A.F_lo = A.F_hi = 1.025;
+  A.stands = true;
+  A.tearing_enabled = true;
+  const CollapseVerdict arch = collapse_verdict(A);
+  EXPECT_EQ(arch.outcome, "arching");
+  EXPECT_THAT(arch.why, HasSubstr("F = 1.025 >= 1"));
+  EXPECT_THAT(arch.why, HasSubstr("Tearing was not checked"));
 }
 
 TEST(Arching, FlowConsolidationIsJenikesRadialFieldInTheConvergingSection)

@@ -745,6 +745,11 @@ double first_round_factor(const CollapseAnalysis& a, bool& lower_bound)
   return a.determined() and !a.below_range ? a.factor_of_safety() : lower_bound ? a.F_lo : NAN;
 }
 
+bool first_round_by_static_limit(const CollapseAnalysis& a)
+{
+  return a.rounds_before.empty() ? a.F_by_static_limit() : a.rounds_before.front().by_static_limit;
+}
+
 int CollapseAnalysis::tearing_rounds() const
 {
   return int(std::count_if(rounds_before.begin(), rounds_before.end(),
@@ -973,6 +978,7 @@ nlohmann::json to_json(const CollapseAnalysis& a)
   const double F1 = first_round_factor(a, bound);
   j["first_round"] = {{"factor_of_safety", std::isfinite(F1) ? nlohmann::json(F1) : nlohmann::json()},
                       {"lower_bound", bound},
+                      {"by_static_limit", first_round_by_static_limit(a)},
                       {"note", "the powder over the outlet as filled: F(B) = 1 of critical-outlet "
                                "and the chart; factor_of_safety above is the last round's"}};
   j["rounds"] = {{"analysed", a.rounds_before.size() + 1},

@@ -321,6 +321,8 @@ StaticLimitCheck static_limit_check(const HopperModel& model, bool verbose = fal
 /// filled), as a critical width is found from: F where it is determined,
 /// F_lo where only the verdict is (then `lower_bound`), NaN where neither.
 double first_round_factor(const CollapseAnalysis& a, bool& lower_bound);
+/// Whether that F is the static limit's (no search, or one it overruled).
+bool first_round_by_static_limit(const CollapseAnalysis& a);
 
 /// collapse_outlet in rounds (settings.max_rounds): while the powder over
 /// the outlet collapses with a mechanism that does not take the whole

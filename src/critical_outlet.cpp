@@ -61,6 +61,7 @@ nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
     trials.push_back({{"outlet_width", width},
                       {"factor_of_safety", std::isfinite(F) ? nlohmann::json(F) : nlohmann::json()},
                       {"factor_of_safety_is_lower_bound", bound},
+                      {"factor_of_safety_by_static_limit", first_round_by_static_limit(a)},
                       {"bracket", {a.F_lo, a.F_hi}},
                       {"arch_theory", run.arch ? to_json(*run.arch) : nlohmann::json()},
                       {"seconds", run.seconds},
@@ -70,7 +71,10 @@ nlohmann::json critical_outlet_collapse(MPI_Comm comm, const Case& base,
                  !std::isfinite(F) ? "not determined"
                  : bound           ? fmt::format(">= {:.3f} ({}; F not determined)", F,
                                                  a.stands ? "stands" : "collapses")
-                                   : fmt::format("= {:.3f}", F));
+                                   : fmt::format("= {:.3f}{}", F,
+                                                 first_round_by_static_limit(a)
+                                                     ? " (the static limit's)"
+                                                     : ""));
     return F;
   };
   nlohmann::json result = {{"case", base.file.string()}, {"tolerance", s.tolerance},

@@ -78,6 +78,7 @@ nlohmann::json run_point(const Case& base, const Point& p, const fs::path& out,
     const double F = first_round_factor(a, bound);
     j["factor_of_safety"] = std::isfinite(F) ? nlohmann::json(F) : nlohmann::json();
     j["factor_of_safety_is_lower_bound"] = bound;
+    j["factor_of_safety_by_static_limit"] = first_round_by_static_limit(a);
     // The first round's bracket (equilibrium at its lower end, none at its
     // upper): the plot tells a point that collapses at F ~ 1 from one that
     // stands.

@@ -130,6 +130,9 @@ def main():
         ratio = Bc / near["arch_theory"]["B_arch"] if Bc else None
         print(f"critical-outlet: B_crit {Bc}, {len(r['trials'])} trials, "
               f"B_crit / B_arch {ratio}")
+        if not all(t.get("factor_of_safety_by_static_limit") for t in r["trials"]):
+            failures.append("critical-outlet on the quick case: a trial's F not marked as the "
+                            "static limit's")
         if not r.get("bracketed") or len(r["trials"]) > 8 or not 0.5 <= ratio <= 2:
             failures.append(f"critical-outlet on the quick case: bracketed {r.get('bracketed')}, "
                             f"{len(r['trials'])} trials, B_crit / B_arch {ratio}")

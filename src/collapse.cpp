@@ -304,8 +304,8 @@ std::string static_limit_overrules(const CollapseAnalysis& a)
       return search + ", and beyond it failed without a mechanism: F was not determined";
     if (a.search_shortfall() > kSearchShortfall)
       return fmt::format("{} is {:.1f} % below the static limit's {:.3f}, more than the {:.0f} "
-                         "% it falls short elsewhere: a stall its collapse criterion took for "
-                         "a mechanism",
+                         "% of the search's path scatter: a stall its collapse criterion took "
+                         "for a mechanism",
                          search, 100 * a.search_shortfall(), own, 100 * kSearchShortfall);
     if (collapses and own >= 1.0)
       return fmt::format("{} says it collapses, and the static limit's {:.3f} that it stands: "

@@ -374,9 +374,9 @@ void print_report(MPI_Comm comm, const RunResult& r,
       fmt::print("    the static limit: {}\n", sl.note);
     if (a.overruled.empty() and a.search_shortfall() > kSearchShortfall)
       fmt::print("    the search stops {:.1f} % below the static limit's F = {:.3f}, more than the "
-                 "{:.0f} % it falls short elsewhere: a stall its collapse criterion took for a "
-                 "mechanism (docs/known_limits.md); F lies between the two ([opening] "
-                 "static_limit_overrules = false keeps the search's)\n",
+                 "{:.0f} % of the search's path scatter: a stall its collapse criterion took "
+                 "for a mechanism (docs/known_limits.md); F is the search's, as asked "
+                 "([opening] static_limit_overrules = false)\n",
                  100 * a.search_shortfall(), sl.own_F(), 100 * kSearchShortfall);
     // The line above is the last round's; the ones before it collapsed.
     for (std::size_t k = 0; k < a.rounds_before.size(); ++k)

@@ -295,8 +295,9 @@ std::string static_limit_overrules(const CollapseAnalysis& a)
             ? fmt::format("the Newton search's F = {:.3f} (equilibrium at {:.3f}, none at {:.3f})",
                           0.5 * (a.search.lo + a.search.hi), a.search.lo, a.search.hi)
             : fmt::format("the Newton search found equilibrium up to F = {:.3f}", a.search.lo);
-  const bool collapses = a.search.confirmed ? 0.5 * (a.search.lo + a.search.hi) < 1.0
-                                            : a.release_mechanism;
+  // The search's verdict: it stands where it found equilibrium at F = 1
+  // (a bracket that straddles 1, F_lo < 1 < F_hi, collapses).
+  const bool collapses = a.search.confirmed ? !(a.search.lo >= 1.0) : a.release_mechanism;
   const double own = sl.own_F();
   if (std::isfinite(own))
   {

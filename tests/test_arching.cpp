@@ -410,6 +410,14 @@ TEST(Arching, TheStaticLimitOverrulesANewtonSearchThatStopsShortOfIt)
   // ... but not where the static limit proves that it stands.
   A.static_limit.F = 1.004;
   EXPECT_THAT(static_limit_overrules(A), HasSubstr("that it stands"));
+  // A bracket that straddles 1 is the search's collapse (no equilibrium
+  // was found at F = 1), though its midpoint is above 1.
+  A.static_limit.F = 1.002;
+  A.search.lo = 0.9994;
+  A.search.hi = 1.0042;
+  EXPECT_THAT(static_limit_overrules(A), HasSubstr("that it stands"));
+  A.search.lo = 1.0006; // equilibrium at 1: it stands either way
+  EXPECT_EQ(static_limit_overrules(A), "");
   // F not determined (Newton failed without a mechanism).
   A.search.confirmed = false;
   A.search.lo = 0.9;

@@ -167,6 +167,7 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
         else:
             break
     row = {"tag": tag, "series": series + (f" ({walls})" if walls else ""), "c": c,
+           "trials_by_static_limit": sum(by_static_limit(t) for t in result["trials"]),
            "mesh": mesh, "straight": straight,
            "E_factor": E_factor, "consolidation": consolidation, "cells": None, "bracketed": result.get("bracketed", False),
            "reason": result.get("reason", ""), "trials": len(result["trials"]),
@@ -185,6 +186,15 @@ def job(hopper, series, c, mesh, straight, E_factor=1.0, consolidation="filling"
                     "half_angle": arch["half_angle_deg"], "cells": s["mesh"]["cells"],
                     "jenike_B_min": jen.get("B_min"), "jenike_own_law_B_min": own["B_min"]})
     return row
+
+
+def by_static_limit(trial):
+    """Whether a trial's F is the static limit's: the search by it, or a Newton
+    search it overruled (a trial's own mark, else its summary's)."""
+    if "factor_of_safety_by_static_limit" in trial:
+        return bool(trial["factor_of_safety_by_static_limit"])
+    c = json.loads((Path(trial["results"]) / "summary.json").read_text())["opening"]["collapse"]
+    return bool(c.get("overruled_by_static_limit")) or c["search"].startswith("static")
 
 
 def carried_over():
@@ -243,6 +253,12 @@ def plan(quick):
     return jobs
 
 
+def static_trials(r):
+    """' (3)': of a row's trials, how many took the static limit's F ('' if not known)."""
+    v = r.get("trials_by_static_limit")
+    return "" if v in (None, "") else f" ({int(float(v))})"
+
+
 def f(v, spec):
     return "-" if v is None else format(v, spec)
 
@@ -251,7 +267,8 @@ def write_results(rows):
     RESULTS.mkdir(parents=True, exist_ok=True)
     keys = ["series", "c", "consolidation", "mesh", "cells", "straight", "E_factor", "B_crit",
             "B_arch", "ratio", "rho_outlet", "cohesion_outlet", "H", "half_angle",
-            "jenike_B_min", "jenike_own_law_B_min", "trials", "seconds", "reason", "F_of_B"]
+            "jenike_B_min", "jenike_own_law_B_min", "trials", "trials_by_static_limit", "seconds",
+            "reason", "F_of_B"]
     with open(RESULTS / f"{STEM}.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
@@ -265,7 +282,10 @@ def write_results(rows):
              "trial nearest B_crit. Meshes bulk/gate: M1 40/10, M2 20/5, M3 10/2.5 mm. "
              "Two runs at a time on 2 cores (seconds are wall time of the trials). "
              + (f"Newton's cap per collapse step: {NEWTON_CAP} iterations "
-                "([opening] newton_max_iterations)." if NEWTON_CAP else
+                "([opening] newton_max_iterations); where the static limit is the FE's own "
+                "problem and the search stops more than 3 % short of it, or on the other side "
+                "of 1, F is the static limit's (`[opening] static_limit_overrules`, the "
+                "default): 'trials' counts those in brackets." if NEWTON_CAP else
                 "F by the discrete static limit (`[opening] search = \"static_limit\"`, the "
                 "first round): the non-dilating wall's fixed point where its dilatancy does "
                 "not matter, else the bracket where it leaves out F = 1, else the Newton "
@@ -289,7 +309,8 @@ def write_results(rows):
             f"| {r['series']} | {r['c']:g} | {r['mesh']} | {f(r['cells'], 'd')} | "
             f"{r['straight']:g} | x{r['E_factor']:g} | {Bc} | {Ba} | {f(r.get('ratio'), '.3f')} | "
             f"{f(r.get('rho_outlet'), '.0f')} | {f(r.get('half_angle'), '.1f')} | "
-            f"{r['trials']} | {r['seconds']:.0f}{' (kept)' if r.get('carried') else ''} |"
+            f"{r['trials']}{static_trials(r)} | {r['seconds']:.0f}"
+            f"{' (kept)' if r.get('carried') else ''} |"
             + ("" if r["bracketed"] else f" not bracketed: {r['reason']}"))
     # Mesh convergence: the two finest meshes of each shallow series.
     lines += ["", "Mesh convergence (shallow bin): B_crit on the two finest meshes", ""]
@@ -322,7 +343,7 @@ def write_results(rows):
             f"| {r['consolidation']} | {r['mesh']} | {r['cells']} | {1e3 * r['B_crit']:.1f} | "
             f"{r['cohesion_outlet']:.0f} | {1e3 * r['B_arch']:.1f} | "
             f"{f(jb and 1e3 * jb, '.1f')} | {f(r['jenike_own_law_B_min'] and 1e3 * r['jenike_own_law_B_min'], '.1f')} | "
-            f"{f(jb and r['B_crit'] / jb, '.2f')} | {r['trials']} | {r['seconds']:.0f}"
+            f"{f(jb and r['B_crit'] / jb, '.2f')} | {r['trials']}{static_trials(r)} | {r['seconds']:.0f}"
             f"{' (kept)' if r.get('carried') else ''} |")
     if SEARCH:
         lines += ["", "Case 1 with filling consolidation is left out: its mechanism slides along "

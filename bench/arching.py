@@ -39,7 +39,9 @@ default of 40, arching_cap150.md at 150).
 the wall's dilatancy does not matter or the bracket leaves out 1, else the
 Newton search), the second route to the same collapse; its runs and
 results go to bench/runs/arching_static, bench/results/arching_static.*,
-with B_crit beside the Newton search's of arching_cap150.csv.
+with B_crit beside the Newton search's of arching_cap150.csv (which, since
+[opening] static_limit_overrules, has the static limit's F where the search
+stopped short of it).
 Writes bench/results/arching.md, arching.csv and arching.png (the picture
 needs matplotlib: run it with Debian's /usr/bin/python3).
 """
@@ -367,7 +369,9 @@ def against_newton(rows):
             if r["series"] and r["B_crit"]:
                 newton[(r["series"], r["c"], r["mesh"], r["straight"], r["E_factor"],
                         r["consolidation"])] = (float(r["B_crit"]), float(r["seconds"]))
-    lines = ["", "## Against the Newton search (bench/results/arching_cap150.md, cap 150)", "",
+    lines = ["", "## Against the Newton search (bench/results/arching_cap150.md, cap 150; since "
+             "`[opening] static_limit_overrules`, with the static limit overruling it where it "
+             "stops short)", "",
              "| series | c (Pa) | consolidation | mesh | straight (m) | E | B_crit static (mm) | "
              "B_crit Newton (mm) | static / Newton | s static | s Newton |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]

@@ -434,7 +434,9 @@ def run_hopper(hopper, case, out, extra):
         raise RuntimeError(f"hopper run {toml} failed: {p.stderr.strip()[-500:]}")
     s = json.loads((out / "summary.json").read_text())
     collapse = s["opening"]["collapse"]
-    return collapse["bracket"], time.time() - start, collapse.get("static_limit", {})
+    # The Newton search's own bracket, not F as the static limit may have overruled it.
+    return (collapse.get("search_bracket", collapse["bracket"]), time.time() - start,
+            collapse.get("static_limit", {}))
 
 
 # The walls a comparison can have, and the TOML that sets them in the run.

@@ -197,8 +197,11 @@ TEST(Arching, TheStaticLimitBracketsTheSearchAndDecidesTheSameVerdict)
               << newton.collapse.F_hi << "], static limit [" << sl.F_lower << ", " << sl.F
               << "], the non-dilating wall's fixed point " << sl.F_wall << " ("
               << sl.programs << " cone programs, " << sl.seconds << " s)\n";
-    EXPECT_GE(newton.collapse.F_lo, sl.F_lower * (1 - 1e-3));
-    EXPECT_LE(newton.collapse.F_lo, sl.F * (1 + 1e-3));
+    // (The Newton search's own F: within 3 % of the static limit and on its
+    // side of 1, nothing overrules it.)
+    ASSERT_EQ(newton.collapse.overruled, "");
+    EXPECT_GE(newton.collapse.search.lo, sl.F_lower * (1 - 1e-3));
+    EXPECT_LE(newton.collapse.search.lo, sl.F * (1 + 1e-3));
     // The non-dilating wall's own F, by the fixed point on its normal
     // traction: inside the bracket, and the Newton search's F (the same
     // wall law, by load steps) to 0.5 %, where the bracket is 10-14 % wide.

@@ -299,8 +299,8 @@ struct CollapseAnalysis
 /// collapse criterion), never rise above it. The static limit decides
 /// where it is the FE's own problem (StaticLimitCheck::own_F) and
 /// - the search's F is more than kSearchShortfall below it, or
-/// - the search says it collapses (F < 1) and the static limit that it
-///   stands, or
+/// - the search says it collapses (no equilibrium at F = 1: a bracket
+///   that straddles 1 included) and the static limit that it stands, or
 /// - the search did not determine F (Newton failed without a mechanism);
 /// and, for the non-dilating wall whose dilatancy matters, where the
 /// bracket [adhesion alone, associated friction] lies above 1 and the

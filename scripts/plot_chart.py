@@ -113,6 +113,8 @@ def main(chart_dir):
                 lo, hi = p.get("factor_of_safety_bracket") or (None, None)
                 txt = (f"{lo:.3f}-{hi:.3f}" if lo is not None and lo < 1 <= hi
                        else txt[:-4] + f"{F:.3f}")
+            if p.get("factor_of_safety_by_static_limit"):
+                txt += "*"
             ax.annotate(txt, (p["half_angle_deg"], 1e3 * p["outlet_width"]),
                         xytext=(5, -9) if p.get("confirmation") else (5, 3),
                         textcoords="offset points", fontsize=7)
@@ -125,7 +127,10 @@ def main(chart_dir):
                  f"{chart['wall_friction_angle_deg']:g} deg, consolidation "
                  f"\"{chart['consolidation']}\", {len(points)} runs, {chart['seconds']:.0f} s on "
                  f"{chart['mpi_ranks']} rank(s)\nlabels: F (>= a lower bound; lo-hi: the bracket "
-                 "where it straddles 1)", fontsize=9)
+                 "where it straddles 1"
+                 + ("; *: the static limit's" if any(p.get("factor_of_safety_by_static_limit")
+                                                     for p in points) else "")
+                 + ")", fontsize=9)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2,
               framealpha=0.9)
     fig.tight_layout()

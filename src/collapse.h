@@ -167,9 +167,9 @@ inline double StaticLimitCheck::own_F() const
 /// static limit's own by more than this (static_limit_overrules). Within it
 /// the two agree to about the search's path scatter, and the search's F is
 /// kept (case 1 at 80 mm: 1.0 % on M2, 2.7 % on M1; fixed walls 1.5 %; 0.5-
-/// 1.6 % in 7 of the 23 trials of bench/arching.py's re-run rows). Beyond
-/// it a stall passed the search's collapse criterion: 3.7-13.6 % in the
-/// other 16, most near F = 1 and on M2 with flow consolidation, where the
+/// 1.6 % in 7 of the 23 trials of the four bench/arching.py rows it moved).
+/// Beyond it a stall passed the search's collapse criterion: 3.7-13.6 % in
+/// the other 16, most near F = 1 and on M2 with flow consolidation, where the
 /// search's F(B) was not even monotonic (docs/numerics.md).
 constexpr double kSearchShortfall = 0.03;
 

@@ -320,12 +320,14 @@ void print_report(MPI_Comm comm, const RunResult& r,
                      ? "; the wall slips without dilating: a fixed point on its normal traction"
                      : "");
     else if (!a.overruled.empty())
+      // (Why it overruled the search is in the verdict's "why", not repeated here.)
       fmt::print("  opening (collapse analysis): {}; factor of safety F {} by the static limit, "
-                 "over the Newton search ({} solves): {}\n",
+                 "over the Newton search's bracket [{:.3f}, {:.3f}] ({} solves), which stopped "
+                 "short (the verdict says why)\n",
                  a.stands ? "STANDS over the outlet" : "COLLAPSES",
                  a.F_lo < a.F_hi ? fmt::format("in [{:.3f}, {:.3f}]", a.F_lo, a.F_hi)
                                  : fmt::format("= {:.3f}", a.F_lo),
-                 a.search.steps, a.overruled);
+                 a.search.lo, a.search.hi, a.search.steps);
     else
       fmt::print("  opening (collapse analysis): {}; factor of safety F = {:.3f} "
                  "(equilibrium at {:.3f}, none at {:.3f}; {} solves)\n",
